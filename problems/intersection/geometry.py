@@ -1,0 +1,111 @@
+"""The T-junction's geometry: the one source of truth for the planning model and the SUMO network.
+
+Frame: metres, junction centre at the origin, x east, y north. Headings follow SUMO and the paper:
+radians clockwise from north, so a car with heading theta moves by (sin theta, cos theta) per metre.
+
+The main road runs along x with one lane each way: the near (south) lane carries eastbound traffic at
+y = -lane_width/2, the far (north) lane westbound traffic at y = +lane_width/2 (right-hand traffic). The minor
+road comes from the south along x = +lane_width/2 (northbound). The ego starts with its front bumper on the stop
+line y = -junction_half and follows a left or right turn path made of a straight approach, a circular arc and
+a straight exit.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cached_property
+
+import attrs
+import numpy as np
+
+
+@attrs.frozen(eq=False)
+class Path:
+    """A polyline parametrised by arc length ``s`` (m). ``points`` has shape (n, 2), ``s`` shape (n,)."""
+
+    points: np.ndarray
+
+    @cached_property
+    def s(self) -> np.ndarray:
+        seg = np.linalg.norm(np.diff(self.points, axis=0), axis=1)
+        return np.concatenate([[0.0], np.cumsum(seg)])
+
+    @cached_property
+    def headings(self) -> np.ndarray:
+        """Heading of each segment (n-1,), radians clockwise from north."""
+        d = np.diff(self.points, axis=0)
+        return np.arctan2(d[:, 0], d[:, 1])
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    def pose(self, s):
+        """Position and heading at arc length ``s`` (scalar or array): returns (x, y, theta)."""
+        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        x = np.interp(s, self.s, self.points[:, 0])
+        y = np.interp(s, self.s, self.points[:, 1])
+        i = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.headings) - 1)
+        return x, y, self.headings[i]
+
+
+def _arc(center, radius, start_angle, end_angle, n):
+    """Points on a circle, angles in the usual math convention (counter-clockwise from east)."""
+    a = np.linspace(start_angle, end_angle, n)
+    return np.column_stack([center[0] + radius * np.cos(a), center[1] + radius * np.sin(a)])
+
+
+@attrs.frozen
+class TJunctionGeometry:
+    """Dimensions of the junction (m). Change a value here and the SUMO network and the planner follow."""
+
+    lane_width: float = attrs.field(default=3.2, validator=attrs.validators.gt(0))
+    junction_half: float = attrs.field(default=6.4)  # half side of the square junction box
+    main_half_length: float = attrs.field(default=200.0)  # main road spans x in [-L, L]
+    minor_length: float = attrs.field(default=60.0)  # minor road spans y in [-junction_half - minor_length, ...]
+    ego_approach: float = attrs.field(default=10.0)  # straight path before the stop line kept in the ego path
+    ego_exit: float = attrs.field(default=20.0)  # straight path after the junction; its end means "crossed"
+    car_length: float = attrs.field(default=5.0)
+    car_width: float = attrs.field(default=1.8)
+    arc_points: int = attrs.field(default=32)
+
+    def __attrs_post_init__(self):
+        if self.junction_half <= self.lane_width:
+            raise ValueError("junction_half must exceed lane_width so that the turns fit")
+
+    # --- lanes of the main road -------------------------------------------------------------------------
+    @property
+    def eastbound_y(self) -> float:
+        """y of the near (south) lane's centre line, traffic heading east (theta = pi/2)."""
+        return -self.lane_width / 2
+
+    @property
+    def westbound_y(self) -> float:
+        """y of the far (north) lane's centre line, traffic heading west (theta = -pi/2)."""
+        return self.lane_width / 2
+
+    @property
+    def ego_x(self) -> float:
+        """x of the minor road's northbound lane, where the ego waits."""
+        return self.lane_width / 2
+
+    # --- ego paths ------------------------------------------------------------------------------------------
+    def ego_path(self, turn: str) -> Path:
+        """The ego's path for ``turn`` in {"left", "right"}: approach, arc, exit; ``s`` = 0 at its start."""
+        j, x0 = self.junction_half, self.ego_x
+        approach = np.array([[x0, -j - self.ego_approach], [x0, -j]])
+        if turn == "right":
+            r = j - x0  # centre (j, -j): from (x0, -j) heading north to (j, -lane/2) heading east
+            arc = _arc((j, -j), r, math.pi, math.pi / 2, self.arc_points)
+            exit_ = np.array([[j + self.ego_exit, self.eastbound_y]])
+        elif turn == "left":
+            r = j + x0  # centre (-j, -j): from (x0, -j) heading north to (-j, lane/2) heading west
+            arc = _arc((-j, -j), r, 0.0, math.pi / 2, self.arc_points)
+            exit_ = np.array([[-j - self.ego_exit, self.westbound_y]])
+        else:
+            raise ValueError(f"turn must be 'left' or 'right', got {turn!r}")
+        return Path(np.vstack([approach, arc[1:], exit_]))
+
+    def stop_line_s(self) -> float:
+        """Arc length of the stop line on either ego path (the ego starts there, front bumper on the line)."""
+        return self.ego_approach
