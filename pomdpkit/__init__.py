@@ -1,15 +1,43 @@
-"""pomdpkit: planning under uncertainty with interchangeable problems, belief updaters and solvers."""
+"""pomdpkit: planning under uncertainty with interchangeable problems, belief updaters and solvers.
 
-from .distributions import Categorical, Deterministic, Distribution, Gaussian, Particles, Uniform, UniformBox
+The contract a problem implements is :class:`POMDP`; solvers are found by name with :func:`make_solver`, problems
+with :func:`make_problem`, worlds with :func:`make_env`; :func:`simulate` and :func:`evaluate` run the decision loop.
+"""
+
+from .check import CheckError, CheckReport, check
+from .distributions import (
+    Categorical,
+    Deterministic,
+    Distribution,
+    Gaussian,
+    Normal,
+    Particles,
+    Uniform,
+    UniformBox,
+)
 from .environment import Environment, POMDPEnvironment, as_environment
+from .evaluate import EpisodeRecord, Evaluation, episode_seeds, evaluate
 from .policies import FunctionPolicy, Policy, RandomPolicy, RandomSolver
 from .problem import POMDP, MissingMethodError, Step, as_step
+from .registry import UnknownNameError, make_env, make_problem, make_solver
+from .simulate import History, simulate
+from .updaters import (
+    BeliefCollapseError,
+    BootstrapParticleFilter,
+    DiscreteBayesUpdater,
+    RejectionParticleFilter,
+    Updater,
+)
 
 __version__ = "0.1.0"
 
 __all__ = [
     "POMDP", "Step", "as_step", "MissingMethodError",
-    "Distribution", "Categorical", "Deterministic", "Uniform", "UniformBox", "Gaussian", "Particles",
+    "Distribution", "Categorical", "Deterministic", "Uniform", "UniformBox", "Gaussian", "Normal", "Particles",
     "Environment", "POMDPEnvironment", "as_environment",
     "Policy", "RandomPolicy", "FunctionPolicy", "RandomSolver",
+    "Updater", "DiscreteBayesUpdater", "BootstrapParticleFilter", "RejectionParticleFilter", "BeliefCollapseError",
+    "History", "simulate", "EpisodeRecord", "Evaluation", "evaluate", "episode_seeds",
+    "make_problem", "make_solver", "make_env", "UnknownNameError",
+    "check", "CheckError", "CheckReport",
 ]

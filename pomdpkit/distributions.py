@@ -190,6 +190,27 @@ class Gaussian(Distribution):
         return self.mu
 
 
+@attrs.frozen
+class Normal(Distribution):
+    """Scalar normal with mean ``mu`` and standard deviation ``std`` > 0; samples are Python floats."""
+
+    mu: float = attrs.field(converter=float)
+    std: float = attrs.field(converter=float, validator=attrs.validators.gt(0.0))
+
+    def sample(self, rng: np.random.Generator) -> float:
+        return self.mu + self.std * float(rng.standard_normal())
+
+    def logpdf(self, value: Any) -> float:
+        z = (float(value) - self.mu) / self.std
+        return -0.5 * z * z - float(np.log(self.std)) - 0.5 * float(np.log(2 * np.pi))
+
+    def pdf(self, value: Any) -> float:
+        return float(np.exp(self.logpdf(value)))
+
+    def mean(self) -> float:
+        return self.mu
+
+
 @attrs.frozen(eq=False)
 class Particles(Distribution):
     """A weighted particle set: ``states[i]`` with weight ``weights[i]`` (normalized on construction).

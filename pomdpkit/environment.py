@@ -24,6 +24,10 @@ class Environment:
     def step(self, action: Any) -> tuple[Any, float, bool, dict]:
         raise NotImplementedError
 
+    def prior(self) -> Any:
+        """What the belief updater is initialized with after ``reset`` (a distribution, or the first observation)."""
+        raise NotImplementedError(f"{type(self).__name__} must implement prior() to be used with simulate()")
+
     def close(self) -> None:
         """Release resources (a simulator process, files)."""
 
@@ -47,6 +51,9 @@ class POMDPEnvironment(Environment):
         self.rng = np.random.default_rng(seed)
         self.state = self.problem.initial_state().sample(self.rng)
         return None  # no observation before the first action: the belief starts from initial_state()
+
+    def prior(self) -> Any:
+        return self.problem.initial_state()
 
     def step(self, action: Any) -> tuple[Any, float, bool, dict]:
         if self.state is None:

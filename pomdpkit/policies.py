@@ -24,6 +24,12 @@ class Policy:
     def reset(self) -> None:
         """Forget episode-specific memory (search trees, counters) before a new episode."""
 
+    def seed(self, rng: np.random.Generator) -> None:
+        """Use ``rng`` from now on; ``simulate`` calls this at the start of every episode so that an episode's
+        result depends only on its own seed, whichever worker runs it and whatever ran before."""
+        if hasattr(self, "rng"):
+            self.rng = rng
+
     def observe(self, action: Any, observation: Any, belief: Any) -> None:
         """Called by ``simulate`` after each real step (tree reuse hooks here)."""
 

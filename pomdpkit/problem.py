@@ -24,6 +24,12 @@ class Step:
     def __iter__(self):
         return iter((self.next_state, self.observation, self.reward))
 
+    def __getitem__(self, i: int):
+        return (self.next_state, self.observation, self.reward)[i]
+
+    def __len__(self) -> int:
+        return 3
+
 
 def as_step(result: Any) -> Step:
     """Accept a :class:`Step` or a plain 3-tuple from user code."""

@@ -1,0 +1,150 @@
+"""``check(problem)``: tell a problem's author exactly what is wrong, like gymnasium's environment checker."""
+
+from __future__ import annotations
+
+import random
+from typing import Any
+
+import attrs
+import numpy as np
+
+from .problem import POMDP, MissingMethodError, as_step
+
+
+class CheckError(ValueError):
+    """A problem violates the contract; ``violations`` lists every problem found, each with its fix."""
+
+    def __init__(self, problem_name: str, violations: list[str]):
+        self.violations = violations
+        lines = "\n".join(f"  - {v}" for v in violations)
+        super().__init__(f"{problem_name} fails pomdpkit.check with {len(violations)} violation(s):\n{lines}")
+
+
+@attrs.frozen
+class CheckReport:
+    violations: tuple[str, ...]
+    warnings: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        return not self.violations
+
+
+def _same(a: Any, b: Any) -> bool:
+    try:
+        return bool(np.all(np.asarray(a == b)))
+    except Exception:
+        return repr(a) == repr(b)
+
+
+def _normalized(dist: Any, what: str, out: list[str]) -> None:
+    try:
+        support = list(dist.support())
+    except NotImplementedError:
+        return
+    except Exception as e:
+        out.append(f"{what}.support() raised {type(e).__name__}: {e}")
+        return
+    try:
+        total = sum(dist.pdf(v) for v in support)
+    except Exception as e:
+        out.append(f"{what}.pdf() raised {type(e).__name__}: {e}; give the distribution a pdf(value)")
+        return
+    if not np.isclose(total, 1.0, atol=1e-6):
+        out.append(f"{what} has probabilities summing to {total:.6g}, not 1: normalize them")
+
+
+def check(problem: Any, samples: int = 20, seed: int = 0, raise_errors: bool = True) -> CheckReport:
+    """Validate ``problem`` against the POMDP contract; raise :class:`CheckError` listing every violation.
+
+    Checks: the methods exist and are callable, the discount is in (0, 1], distributions sample and are normalized,
+    ``step`` returns ``(next_state, observation, reward)`` with a finite float reward, the initial state is not
+    terminal, and ``step`` draws randomness only from the Generator it is given (same Generator seed, same result,
+    whatever the global random state).
+    """
+    v: list[str] = []
+    w: list[str] = []
+    name = type(problem).__name__
+    if not isinstance(problem, POMDP):
+        v.append(f"{name} is not a pomdpkit.POMDP: subclass pomdpkit.POMDP")
+        report = CheckReport(tuple(v), ())
+        if raise_errors:
+            raise CheckError(name, v)
+        return report
+    d = getattr(problem, "discount", None)
+    if not isinstance(d, int | float) or not 0.0 < d <= 1.0:
+        v.append(f"discount must be a number in (0, 1], got {d!r}: set the class attribute discount")
+    actions = None
+    try:
+        actions = problem.actions()
+        if not hasattr(actions, "sample") and len(actions) == 0:
+            v.append("actions() returned no actions: return a non-empty sequence (or a space with sample(rng))")
+    except MissingMethodError as e:
+        v.append(str(e))
+    except Exception as e:
+        v.append(f"actions() raised {type(e).__name__}: {e}")
+    initial = None
+    try:
+        initial = problem.initial_state()
+        if not callable(getattr(initial, "sample", None)):
+            v.append("initial_state() must return a Distribution with sample(rng), e.g. pomdpkit.Categorical")
+            initial = None
+        else:
+            _normalized(initial, "initial_state()", v)
+    except MissingMethodError as e:
+        v.append(str(e))
+    except Exception as e:
+        v.append(f"initial_state() raised {type(e).__name__}: {e}")
+    if not problem.has_generative_model():
+        v.append(f"{name} implements neither step(state, action, rng) nor all of transition(), observation(), reward()")
+    if initial is None or actions is None or v:
+        return _finish(name, v, w, raise_errors)
+
+    rng = np.random.default_rng(seed)
+    pick = (lambda r: actions.sample(r)) if hasattr(actions, "sample") else (
+        lambda r: actions[int(r.integers(len(actions)))])
+    varied = False
+    for i in range(samples):
+        try:
+            s = initial.sample(rng)
+        except Exception as e:
+            v.append(f"initial_state().sample(rng) raised {type(e).__name__}: {e}")
+            break
+        if i == 0 and problem.is_terminal(s) and all(problem.is_terminal(initial.sample(rng)) for _ in range(5)):
+            v.append("every sampled initial state is terminal: is_terminal() should be False at the start")
+        if not isinstance(problem.is_terminal(s), bool | np.bool_):
+            v.append(f"is_terminal() must return a bool, got {type(problem.is_terminal(s)).__name__}")
+        a = pick(rng)
+        try:
+            step_seed = int(rng.integers(2**31))
+            random.seed(1), np.random.seed(1)
+            first = as_step(problem.step(s, a, np.random.default_rng(step_seed)))
+            random.seed(2), np.random.seed(2)
+            second = as_step(problem.step(s, a, np.random.default_rng(step_seed)))
+            other = as_step(problem.step(s, a, np.random.default_rng(step_seed + 1)))
+        except Exception as e:
+            v.append(f"step(state, {a!r}, rng) raised {type(e).__name__}: {e}")
+            break
+        if not isinstance(first.reward, int | float | np.floating) or not np.isfinite(first.reward):
+            v.append(f"step() returned reward {first.reward!r}: it must be a finite float")
+            break
+        if not (_same(first.next_state, second.next_state) and _same(first.observation, second.observation)):
+            v.append("step() gave different results for the same Generator seed: draw all randomness from the "
+                     "rng argument (no random, numpy.random global state, or time)")
+            break
+        varied |= not (_same(first.next_state, other.next_state) and _same(first.observation, other.observation))
+        if problem.has_explicit_model():
+            for what, dist in (("transition(s, a)", problem.transition(s, a)),
+                               ("observation(a, s')", problem.observation(a, first.next_state))):
+                _normalized(dist, what, v)
+    if not varied and not v:
+        w.append("step() never used its rng over the sampled states: fine for a deterministic problem, otherwise "
+                 "draw the randomness from the rng argument")
+    return _finish(name, v, w, raise_errors)
+
+
+def _finish(name: str, v: list[str], w: list[str], raise_errors: bool) -> CheckReport:
+    v = list(dict.fromkeys(v))
+    if v and raise_errors:
+        raise CheckError(name, v)
+    return CheckReport(tuple(v), tuple(w))

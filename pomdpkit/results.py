@@ -1,0 +1,234 @@
+"""Append-only JSON Lines results that survive interruption: one record per finished episode.
+
+A results file ``NAME.jsonl`` holds one JSON object per line, written (and fsync'ed) as each episode finishes.
+Every record carries ``cell`` (which table cell or sweep point), ``episode`` (index within the cell), ``seed``,
+the episode's parameters and metrics, the full ``config`` of the run, its ``fingerprint`` and the package
+``version``. Reopening the file with the same configuration resumes the run:
+
+- finished episodes (``(cell, episode)`` pairs) are kept and not run again;
+- an unterminated last line (a write cut short by a crash, even ``kill -9``) is dropped and reported; the
+  episode it held is simply run again;
+- a corrupt line anywhere else is an error naming the file and the line;
+- records of a different configuration are refused, naming the differing keys, never mixed in.
+
+The file is locked while open (POSIX ``flock``), so two runs cannot interleave their records.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+try:
+    import fcntl
+except ImportError:  # Windows: no advisory locks; a concurrent second run is then the user's responsibility
+    fcntl = None
+
+
+class ResultsFileError(ValueError):
+    """A results file that cannot be resumed: corrupt, locked, or from another configuration."""
+
+
+def canonical_json(value: Any) -> str:
+    """Deterministic compact JSON (sorted keys): equal values give equal text."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=True)
+
+
+def fingerprint(config: Mapping[str, Any]) -> str:
+    """A short hash (16 hex digits) of a configuration's canonical JSON."""
+    return hashlib.sha256(canonical_json(config).encode()).hexdigest()[:16]
+
+
+def derive_seed(base_seed: int, *key: int | str) -> int:
+    """An episode seed (0 <= seed < 2**32) from the base seed and a key such as ``(cell, episode)``.
+
+    It depends only on its arguments, so a run gives the same seeds whatever the number, kind or order of
+    workers, and adding cells or episodes leaves the existing seeds unchanged.
+    """
+    words = [int(base_seed)]
+    for part in key:
+        words.append(int(part) if isinstance(part, int) else int.from_bytes(hashlib.sha256(part.encode()).digest()[:8]))
+    return int(np.random.SeedSequence(words).generate_state(1)[0])
+
+
+def differing_keys(a: Mapping[str, Any], b: Mapping[str, Any], prefix: str = "") -> list[str]:
+    """Dotted paths of the keys whose values differ between two (nested) mappings, sorted."""
+    out = []
+    for key in sorted(set(a) | set(b)):
+        path = f"{prefix}{key}"
+        va, vb = a.get(key, "<missing>"), b.get(key, "<missing>")
+        if isinstance(va, Mapping) and isinstance(vb, Mapping):
+            out.extend(differing_keys(va, vb, prefix=path + "."))
+        elif canonical_json(va) != canonical_json(vb):
+            out.append(path)
+    return out
+
+
+def _lookup(config: Mapping[str, Any], dotted: str) -> Any:
+    value: Any = config
+    for part in dotted.split("."):
+        value = value.get(part, "<missing>") if isinstance(value, Mapping) else "<missing>"
+    return value
+
+
+class ResultsFile:
+    """An open, locked results file for one configuration; use as a context manager.
+
+    ``records`` lists the records in file order (resumed ones first, then those appended); ``notes`` lists what
+    was repaired or worth telling the user on opening (e.g. a dropped truncated line).
+    """
+
+    def __init__(self, path: str | os.PathLike, config: Mapping[str, Any], version: str):
+        self.path = Path(path)
+        self.config = json.loads(canonical_json(dict(config)))  # a plain JSON copy, as it will read back
+        self.fingerprint = fingerprint(self.config)
+        self.version = version
+        self.records: list[dict] = []
+        self.notes: list[str] = []
+        self._done: set[tuple[str, int]] = set()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "a+b")  # noqa: SIM115 - held open (and locked) until close()
+        try:
+            self._lock()
+            self._load()
+        except BaseException:
+            self._file.close()
+            raise
+
+    # --- reading and repairing ----------------------------------------------------------------------
+    def _lock(self) -> None:
+        if fcntl is None:
+            return
+        try:
+            fcntl.flock(self._file.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ResultsFileError(
+                f"{self.path} is in use by another run; wait for it to finish or choose another --out directory"
+            ) from None
+
+    def _load(self) -> None:
+        self._file.seek(0)
+        data = self._file.read()
+        lines = data.split(b"\n")
+        tail = lines.pop()  # the text after the last newline: b"" when the file ends cleanly
+        for number, line in enumerate(lines, start=1):
+            if line.strip():
+                self._accept(self._parse(line, number), number)
+        if tail.strip():
+            number = len(lines) + 1
+            try:
+                record = self._parse(tail, number)
+            except ResultsFileError:
+                self._file.truncate(len(data) - len(tail))
+                self.notes.append(f"{self.path}: dropped a truncated last line ({len(tail)} bytes, line {number}) "
+                                  "left by an interrupted run; its episode will be run again")
+            else:
+                self._accept(record, number)  # complete but for its newline: keep it, finish the line
+                self._write(b"\n")
+        elif tail:
+            self._file.truncate(len(data) - len(tail))
+        if self.records:
+            self.notes.append(f"{self.path}: resuming from {len(self.records)} finished episodes")
+
+    def _parse(self, line: bytes, number: int) -> dict:
+        try:
+            record = json.loads(line)
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise ResultsFileError(
+                f"{self.path}, line {number}: not a JSON record ({error}); the file is corrupt. Fix or delete that "
+                "line (its episode will be run again) or move the file away to start over"
+            ) from None
+        missing = [k for k in ("cell", "episode", "fingerprint", "config") if not isinstance(record, dict)
+                   or k not in record]
+        if missing:
+            raise ResultsFileError(
+                f"{self.path}, line {number}: not a pomdpkit results record (missing {', '.join(missing)}); "
+                "point --out at another directory or move the file away"
+            )
+        return record
+
+    def _accept(self, record: dict, number: int) -> None:
+        if record["fingerprint"] != self.fingerprint:
+            theirs = record["config"]
+            keys = differing_keys(theirs, self.config)
+            details = "; ".join(f"{k}: file has {_lookup(theirs, k)!r}, this run has {_lookup(self.config, k)!r}"
+                                for k in keys) or "the fingerprints differ"
+            raise ResultsFileError(
+                f"{self.path} holds results of a different configuration (first at line {number}): {details}. "
+                "Use another --out directory, or delete the file to start over with this configuration"
+            )
+        key = (record["cell"], int(record["episode"]))
+        if key in self._done:
+            self.notes.append(f"{self.path}, line {number}: duplicate of episode {key[1]} of {key[0]}; ignored")
+            return
+        if record.get("version") != self.version:
+            note = f"{self.path}: has records written by version {record.get('version')}, this is {self.version}"
+            if note not in self.notes:
+                self.notes.append(note)
+        self._done.add(key)
+        self.records.append(record)
+
+    # --- writing ------------------------------------------------------------------------------------
+    def is_done(self, cell: str, episode: int) -> bool:
+        """Whether episode ``episode`` of ``cell`` has a record already."""
+        return (cell, int(episode)) in self._done
+
+    def append(self, cell: str, episode: int, seed: int, fields: Mapping[str, Any]) -> dict:
+        """Write one finished episode's record (flushed and fsync'ed before returning) and return it.
+
+        ``fields`` holds the episode's parameters and metrics (JSON values); the reserved keys ``cell``,
+        ``episode``, ``seed``, ``config``, ``fingerprint`` and ``version`` are added here.
+        """
+        if self.is_done(cell, episode):
+            raise ResultsFileError(f"episode {episode} of {cell} is already in {self.path}")
+        reserved = {"cell", "episode", "seed", "config", "fingerprint", "version"} & set(fields)
+        if reserved:
+            raise ValueError(f"fields may not use the reserved keys {sorted(reserved)}")
+        record = {"cell": cell, "episode": int(episode), "seed": int(seed), **fields,
+                  "config": self.config, "fingerprint": self.fingerprint, "version": self.version}
+        line = canonical_json(record)
+        record = json.loads(line)  # exactly what a later resume will read
+        self._write(line.encode() + b"\n")
+        self._done.add((cell, int(episode)))
+        self.records.append(record)
+        return record
+
+    def _write(self, data: bytes) -> None:
+        self._file.write(data)
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        self._file.close()  # also releases the lock
+
+    def __enter__(self) -> ResultsFile:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def read_records(path: str | os.PathLike) -> list[dict]:
+    """All complete records of a results file, read only (no lock, no repair, no configuration check)."""
+    records = []
+    with open(path, "rb") as f:
+        for number, line in enumerate(f, start=1):
+            if not line.endswith(b"\n"):
+                break  # an unterminated last line is an interrupted write
+            if line.strip():
+                try:
+                    records.append(json.loads(line))
+                except json.JSONDecodeError as error:
+                    raise ResultsFileError(f"{path}, line {number}: not a JSON record ({error})") from None
+    return records
+
+
+def sorted_records(records: Iterable[dict]) -> list[dict]:
+    """Records ordered by (cell, episode): the same list whatever order the workers finished in."""
+    return sorted(records, key=lambda r: (r["cell"], r["episode"]))

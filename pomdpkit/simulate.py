@@ -1,0 +1,109 @@
+"""The decision loop: one episode of a policy acting in an environment, recorded as a :class:`History`."""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import attrs
+import numpy as np
+
+from .environment import Environment, as_environment
+from .problem import POMDP
+
+
+@attrs.frozen(eq=False)
+class History:
+    """One episode. Lists are aligned by step t: ``actions[t]`` led to ``observations[t]``, ``rewards[t]``,
+    ``infos[t]`` (the environment's) and ``beliefs[t + 1]``; ``beliefs[0]`` is the initial belief and
+    ``states[t]`` the true state before step t (plus the final one) when the environment exposes ``state``.
+    ``action_infos[t]`` is what the policy reported with ``actions[t]``."""
+
+    actions: list
+    observations: list
+    rewards: list
+    infos: list
+    action_infos: list
+    beliefs: list
+    states: list
+    discount: float
+    done: bool
+
+    @property
+    def steps(self) -> int:
+        return len(self.actions)
+
+    @property
+    def undiscounted_return(self) -> float:
+        return float(sum(self.rewards))
+
+    @property
+    def discounted_return(self) -> float:
+        return float(sum(r * self.discount**t for t, r in enumerate(self.rewards)))
+
+    @property
+    def final_info(self) -> dict:
+        return self.infos[-1] if self.infos else {}
+
+
+def episode_rngs(seed: int | np.random.SeedSequence | None):
+    """(environment seed as int, policy Generator, updater Generator) derived from one episode seed."""
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    env_ss, policy_ss, updater_ss = ss.spawn(3)
+    return int(env_ss.generate_state(1)[0]), np.random.default_rng(policy_ss), np.random.default_rng(updater_ss)
+
+
+def resolve_updater(problem_or_env: Any, policy: Any, updater: Any = None):
+    """The updater to use: the one given, else the policy's, else the problem's default."""
+    if updater is not None:
+        return updater
+    if getattr(policy, "updater", None) is not None:
+        return policy.updater
+    problem = problem_or_env if isinstance(problem_or_env, POMDP) else getattr(problem_or_env, "problem", None)
+    if problem is None:
+        raise ValueError(
+            f"no belief updater: pass updater=..., use a policy with an updater, or give "
+            f"{type(problem_or_env).__name__} a .problem attribute whose default_updater() applies"
+        )
+    return problem.default_updater()
+
+
+def simulate(env: POMDP | Environment, policy: Any, updater: Any = None, max_steps: int = 100,
+             seed: int | np.random.SeedSequence | None = 0, keep_beliefs: bool = True) -> History:
+    """Run one episode of ``policy`` in ``env`` (a POMDP is simulated with its own model).
+
+    Every random draw derives from ``seed``: the environment's, the policy's and the updater's, so the same seed gives
+    the same history. ``keep_beliefs=False`` stores only the initial belief (saves memory on long runs).
+    """
+    if max_steps < 1:
+        raise ValueError(f"max_steps must be >= 1, got {max_steps}")
+    environment = as_environment(env)
+    updater = resolve_updater(env, policy, updater)
+    env_seed, policy_rng, updater_rng = episode_rngs(seed)
+    policy.seed(policy_rng)
+    updater.seed(updater_rng)
+    policy.reset()
+    environment.reset(env_seed)
+    belief = updater.initialize(environment.prior())
+    has_state = hasattr(environment, "state")
+    h = History([], [], [], [], [], [belief], [copy.copy(environment.state)] if has_state else [],
+                float(getattr(environment, "discount", 1.0)), False)
+    done = False
+    for _ in range(max_steps):
+        action, action_info = policy.action_info(belief)
+        observation, reward, done, info = environment.step(action)
+        belief = updater.update(belief, action, observation) if not done else belief
+        if not done:
+            policy.observe(action, observation, belief)
+        h.actions.append(action)
+        h.observations.append(observation)
+        h.rewards.append(float(reward))
+        h.infos.append(info)
+        h.action_infos.append(action_info)
+        if keep_beliefs:
+            h.beliefs.append(belief)
+        if has_state:
+            h.states.append(copy.copy(environment.state))
+        if done:
+            break
+    return attrs.evolve(h, done=bool(done))

@@ -1,0 +1,67 @@
+"""The Crying Baby problem (Kochenderfer, *Decision Making under Uncertainty*, 2015).
+
+A baby is hungry or sated; you only hear whether it cries. Feeding costs 5 and sates it; a hungry baby costs 10 per
+step; a sated baby becomes hungry with probability 0.1 when not fed. It cries with probability 0.8 when hungry and
+0.1 when sated (the cry depends on the state after the action). Discount 0.9.
+"""
+
+from __future__ import annotations
+
+import attrs
+import numpy as np
+
+from pomdpkit import POMDP, Categorical, Step
+
+HUNGRY, SATED = "hungry", "sated"
+FEED, IGNORE = "feed", "ignore"
+CRY, QUIET = "crying", "quiet"
+
+
+def _probability(instance, attribute, value):
+    if not 0.0 <= value <= 1.0:
+        raise ValueError(f"{attribute.name} must be a probability in [0, 1], got {value}")
+
+
+@attrs.frozen
+class CryingBaby(POMDP):
+    """Feed or ignore a baby whose hunger you infer from its crying."""
+
+    feed_cost: float = -5.0
+    hungry_cost: float = -10.0
+    p_become_hungry: float = attrs.field(default=0.1, validator=_probability)
+    p_cry_hungry: float = attrs.field(default=0.8, validator=_probability)
+    p_cry_sated: float = attrs.field(default=0.1, validator=_probability)
+    discount: float = attrs.field(default=0.9, validator=[attrs.validators.gt(0.0), attrs.validators.le(1.0)])
+
+    def states(self):
+        return (HUNGRY, SATED)
+
+    def actions(self, state=None):
+        return (FEED, IGNORE)
+
+    def initial_state(self) -> Categorical:
+        return Categorical((SATED,), (1.0,))
+
+    def transition(self, state, action) -> Categorical:
+        if action == FEED:
+            return Categorical((SATED,), (1.0,))
+        if state == HUNGRY:
+            return Categorical((HUNGRY,), (1.0,))
+        return Categorical((HUNGRY, SATED), (self.p_become_hungry, 1 - self.p_become_hungry))
+
+    def observation(self, action, next_state) -> Categorical:
+        p = self.p_cry_hungry if next_state == HUNGRY else self.p_cry_sated
+        return Categorical((CRY, QUIET), (p, 1 - p))
+
+    def reward(self, state, action, next_state=None) -> float:
+        return (self.hungry_cost if state == HUNGRY else 0.0) + (self.feed_cost if action == FEED else 0.0)
+
+    def step(self, state, action, rng: np.random.Generator) -> Step:
+        if action == FEED:
+            next_state = SATED
+        elif state == HUNGRY:
+            next_state = HUNGRY
+        else:
+            next_state = HUNGRY if rng.random() < self.p_become_hungry else SATED
+        p_cry = self.p_cry_hungry if next_state == HUNGRY else self.p_cry_sated
+        return Step(next_state, CRY if rng.random() < p_cry else QUIET, self.reward(state, action))

@@ -1,0 +1,74 @@
+"""Light Dark 1-D (as in Sunberg & Kochenderfer, ICAPS 2018): localize in the light, then stop at the origin.
+
+The state is an integer position; actions move by -10, -1, +1, +10 (cost 1 each) or stop (0), which ends the episode
+with +100 at position 0 and -100 elsewhere. Observations are continuous, ``N(s, |s - 10| + 1e-4)`` (the second
+argument is the standard deviation): precise near the light at 10, vague far from it. The start is uniform on
+-30..30; discount 0.95.
+"""
+
+from __future__ import annotations
+
+import attrs
+import numpy as np
+
+from pomdpkit import POMDP, Deterministic, Distribution, Normal, Step, Uniform
+
+TERMINAL = "terminal"
+
+
+class _AnyObservation(Distribution):
+    """The observation after the episode ended: uninformative (density 1 everywhere, sample 0.0)."""
+
+    def sample(self, rng):
+        return 0.0
+
+    def pdf(self, value):
+        return 1.0
+
+
+@attrs.frozen
+class LightDark1D(POMDP):
+    """Localize with position-dependent observation noise, then stop at the origin."""
+
+    light: float = 10.0
+    min_noise: float = 1e-4
+    goal_reward: float = 100.0
+    miss_penalty: float = -100.0
+    move_cost: float = -1.0
+    start_range: int = 30
+    moves: tuple = (-10, -1, 0, 1, 10)
+    discount: float = attrs.field(default=0.95, validator=[attrs.validators.gt(0.0), attrs.validators.le(1.0)])
+
+    def actions(self, state=None):
+        return self.moves
+
+    def initial_state(self) -> Uniform:
+        return Uniform(tuple(range(-self.start_range, self.start_range + 1)))
+
+    def is_terminal(self, state) -> bool:
+        return state == TERMINAL
+
+    def noise_std(self, position: float) -> float:
+        """Observation standard deviation at ``position``."""
+        return abs(position - self.light) + self.min_noise
+
+    def transition(self, state, action):
+        return Deterministic(TERMINAL if action == 0 else state + action)
+
+    def observation(self, action, next_state):
+        if next_state == TERMINAL:
+            return _AnyObservation()
+        return Normal(next_state, self.noise_std(next_state))
+
+    def reward(self, state, action, next_state=None) -> float:
+        if action == 0:
+            return self.goal_reward if state == 0 else self.miss_penalty
+        return self.move_cost
+
+    def step(self, state, action, rng: np.random.Generator) -> Step:
+        if action == 0:
+            return Step(TERMINAL, 0.0, self.goal_reward if state == 0 else self.miss_penalty)
+        s2 = state + action
+        return Step(s2, s2 + (abs(s2 - self.light) + self.min_noise) * float(rng.standard_normal()), self.move_cost)
+
+
