@@ -23,7 +23,11 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+import attrs
 import numpy as np
+
+from .executors import map_unordered
+from .progress import Progress
 
 try:
     import fcntl
@@ -232,3 +236,48 @@ def read_records(path: str | os.PathLike) -> list[dict]:
 def sorted_records(records: Iterable[dict]) -> list[dict]:
     """Records ordered by (cell, episode): the same list whatever order the workers finished in."""
     return sorted(records, key=lambda r: (r["cell"], r["episode"]))
+
+
+@attrs.frozen
+class EpisodeTask:
+    """One episode to run: its ``cell`` (table cell or sweep point), index, seed and parameters (JSON values)."""
+
+    cell: str
+    episode: int
+    seed: int
+    params: dict = attrs.field(factory=dict, hash=False)
+
+
+def cell_name(params: Mapping[str, Any]) -> str:
+    """A cell's name from its parameters, in the given order: ``"policy=ttc,turn=right,threshold=4.5"``."""
+    return ",".join(f"{k}={v}" for k, v in params.items())
+
+
+def plan_tasks(cells: Iterable[Mapping[str, Any]], episodes: int, base_seed: int) -> list[EpisodeTask]:
+    """``episodes`` tasks per cell, cell by cell; episode i of a cell has seed ``derive_seed(base, cell, i)``."""
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    tasks = []
+    for params in cells:
+        cell = cell_name(params)
+        tasks.extend(EpisodeTask(cell, i, derive_seed(base_seed, cell, i), dict(params)) for i in range(episodes))
+    return tasks
+
+
+def run_episodes(results: ResultsFile, tasks: Iterable[EpisodeTask], function: Any, executor: Any,
+                 label: str = "", progress: bool | None = None) -> int:
+    """Run the tasks that ``results`` does not hold yet and append each record as it finishes.
+
+    ``function(task) -> dict`` of metrics runs on ``executor`` (it must be picklable for process pools);
+    ``progress`` draws a bar on stderr (None: only on a terminal). Returns the number of episodes run.
+    """
+    tasks = list(tasks)
+    todo = [t for t in tasks if not results.is_done(t.cell, t.episode)]
+    with Progress(len(tasks), label=label, done=len(tasks) - len(todo), enabled=progress) as bar:
+        for task, metrics in map_unordered(executor, function, todo):
+            clash = set(task.params) & set(metrics)
+            if clash:
+                raise ValueError(f"{function.__name__} returned metrics named like parameters: {sorted(clash)}")
+            results.append(task.cell, task.episode, task.seed, {**task.params, **metrics})
+            bar.update()
+    return len(todo)

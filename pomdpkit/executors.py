@@ -1,0 +1,187 @@
+"""Where episodes run: in this process, on a local process pool, or on a Dask cluster, behind one interface.
+
+:func:`make_executor` returns a ``concurrent.futures.Executor`` (use it as a context manager);
+:func:`map_unordered` runs a function over many tasks on it and yields results as they finish;
+:func:`process_resource` keeps one expensive object (a simulator) per worker process for reuse across episodes.
+
+Worker processes start with ``forkserver`` (``spawn`` where unavailable), never a plain fork: forking a process
+that already holds threads or a simulator would copy them in an undefined state. Functions and arguments sent to
+workers must therefore be picklable (module-level functions, plain data).
+"""
+
+from __future__ import annotations
+
+import atexit
+import multiprocessing
+import os
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from typing import Any
+
+LOCAL_CLUSTER = "local"
+"""The ``scheduler`` value that starts a Dask ``LocalCluster`` on this machine instead of connecting to one."""
+
+
+class SerialExecutor(Executor):
+    """Runs each task in this process at ``submit`` time: for debugging, profiling and ``workers=0``."""
+
+    def __init__(self):
+        self._shutdown = False
+
+    def submit(self, fn: Callable, /, *args: Any, **kwargs: Any) -> Future:
+        if self._shutdown:
+            raise RuntimeError("cannot submit to a SerialExecutor after shutdown")
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as error:  # noqa: BLE001 - delivered through the future like a pool would
+            if isinstance(error, KeyboardInterrupt | SystemExit):
+                raise
+            future.set_exception(error)
+        return future
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._shutdown = True
+
+
+class DaskExecutor(Executor):
+    """A Dask distributed ``Client``'s executor that also closes the client (and a cluster it started)."""
+
+    def __init__(self, client: Any, cluster: Any = None):
+        self.client = client
+        self.cluster = cluster
+        # pure=False: two submissions of the same call are two runs, never deduplicated by Dask
+        self._executor = client.get_executor(pure=False)
+
+    def submit(self, fn: Callable, /, *args: Any, **kwargs: Any) -> Future:
+        return self._executor.submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._executor.shutdown(wait=wait)
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def worker_context() -> multiprocessing.context.BaseContext:
+    """The multiprocessing start method for worker processes: forkserver where available, else spawn."""
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+def make_executor(workers: int | None = None, scheduler: str | None = None) -> Executor:
+    """An executor for episodes.
+
+    - ``scheduler=None``: ``workers`` local worker processes (default: the number of CPUs); ``workers=0`` runs
+      everything in this process (:class:`SerialExecutor`).
+    - ``scheduler="local"``: a Dask ``LocalCluster`` of ``workers`` single-threaded worker processes.
+    - ``scheduler="tcp://host:8786"`` (any Dask address): that cluster's workers; ``workers`` is ignored.
+
+    Dask needs the optional extra: ``pip install 'pomdpkit[cluster]'``.
+    """
+    if workers is not None and workers < 0:
+        raise ValueError(f"workers must be >= 0 (0 runs in this process), got {workers}")
+    if scheduler is None:
+        if workers == 0:
+            return SerialExecutor()
+        return ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=worker_context())
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError as error:
+        raise ImportError(
+            f"--scheduler needs Dask distributed ({error}); install it with: pip install 'pomdpkit[cluster]'"
+        ) from None
+    if scheduler == LOCAL_CLUSTER:
+        # one thread per worker: libsumo (and other simulators) allow one simulation per process
+        cluster = LocalCluster(n_workers=max(1, workers or os.cpu_count() or 1), threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        return DaskExecutor(Client(cluster), cluster)
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError) as error:
+        raise ConnectionError(
+            f"cannot reach the Dask scheduler at {scheduler!r} ({error}); check the address (e.g. "
+            f"tcp://host:8786), or use --scheduler {LOCAL_CLUSTER} for a cluster on this machine"
+        ) from None
+    return DaskExecutor(client)
+
+
+class TaskError(RuntimeError):
+    """A task failed on a worker; the message names the task, the cause is chained."""
+
+
+def map_unordered(executor: Executor, function: Callable[[Any], Any], tasks: Iterable[Any],
+                  max_pending: int = 64) -> Iterator[tuple[Any, Any]]:
+    """Yield ``(task, function(task))`` for every task as each finishes, in completion order.
+
+    At most ``max_pending`` tasks are in flight, so an interruption leaves little queued work to cancel. When a
+    task raises, the tasks not yet started are cancelled and :class:`TaskError` is raised naming the task.
+    """
+    if max_pending < 1:
+        raise ValueError(f"max_pending must be >= 1, got {max_pending}")
+    queue = iter(tasks)
+    pending: dict[Future, Any] = {}
+
+    def fill() -> None:
+        for task in queue:
+            pending[executor.submit(function, task)] = task
+            if len(pending) >= max_pending:
+                return
+
+    try:
+        fill()
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in [f for f in pending if f in finished]:  # submission order among the finished
+                task = pending.pop(future)
+                error = future.exception()
+                if error is not None:
+                    raise TaskError(f"task {task!r} failed: {type(error).__name__}: {error}") from error
+                yield task, future.result()
+            fill()
+    finally:
+        for future in pending:
+            future.cancel()
+
+
+_resources: dict[str, tuple[Any, Any]] = {}
+_resource_locks: dict[str, threading.Lock] = {}
+_registry_lock = threading.Lock()
+
+
+@contextmanager
+def process_resource(slot: str, key: Any, factory: Callable[[], Any]) -> Iterator[Any]:
+    """Use this process's object in ``slot``, built by ``factory()`` on first use and reused afterwards.
+
+    The object is rebuilt (the old one ``close()``d) when ``key`` differs from the key it was built for, so a
+    slot holds one object at a time: right for simulators that allow one instance per process (libsumo). Uses of
+    a slot are serialized by a lock, so threads sharing a worker process take turns. Objects are closed at exit.
+    """
+    with _registry_lock:
+        lock = _resource_locks.setdefault(slot, threading.Lock())
+    with lock:
+        held = _resources.get(slot)
+        if held is None or held[0] != key:
+            if held is not None:
+                _close(held[1])
+                del _resources[slot]
+            _resources[slot] = (key, factory())
+        yield _resources[slot][1]
+
+
+def _close(resource: Any) -> None:
+    close = getattr(resource, "close", None)
+    if close is not None:
+        close()
+
+
+@atexit.register
+def _close_all_resources() -> None:
+    for _, resource in list(_resources.values()):
+        try:
+            _close(resource)
+        except Exception:  # noqa: BLE001 - best effort at interpreter exit
+            pass
+    _resources.clear()
