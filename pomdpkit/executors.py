@@ -71,13 +71,16 @@ def worker_context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
 
 
-def make_executor(workers: int | None = None, scheduler: str | None = None) -> Executor:
+def make_executor(workers: int | None = None, scheduler: str | None = None,
+                  connect_timeout: float = 10.0) -> Executor:
     """An executor for episodes.
 
     - ``scheduler=None``: ``workers`` local worker processes (default: the number of CPUs); ``workers=0`` runs
       everything in this process (:class:`SerialExecutor`).
     - ``scheduler="local"``: a Dask ``LocalCluster`` of ``workers`` single-threaded worker processes.
-    - ``scheduler="tcp://host:8786"`` (any Dask address): that cluster's workers; ``workers`` is ignored.
+    - ``scheduler="tcp://host:8786"`` (any Dask address): that cluster's workers (start them with
+      ``--nthreads 1`` for simulators that allow one instance per process); ``workers`` is ignored. Connecting
+      gives up after ``connect_timeout`` seconds.
 
     Dask needs the optional extra: ``pip install 'pomdpkit[cluster]'``.
     """
@@ -99,7 +102,7 @@ def make_executor(workers: int | None = None, scheduler: str | None = None) -> E
                                processes=True, dashboard_address=None)
         return DaskExecutor(Client(cluster), cluster)
     try:
-        client = Client(scheduler, timeout="10s")
+        client = Client(scheduler, timeout=f"{connect_timeout}s")
     except (OSError, TimeoutError) as error:
         raise ConnectionError(
             f"cannot reach the Dask scheduler at {scheduler!r} ({error}); check the address (e.g. "

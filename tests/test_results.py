@@ -1,0 +1,222 @@
+"""Append-only results files: resume after crashes, refusal of other configurations, corrupt lines, seeds."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from pomdpkit.executors import SerialExecutor
+from pomdpkit.progress import Progress, format_duration
+from pomdpkit.results import (
+    ResultsFile,
+    ResultsFileError,
+    derive_seed,
+    differing_keys,
+    fingerprint,
+    plan_tasks,
+    read_records,
+    run_episodes,
+    sorted_records,
+)
+
+CONFIG = {"experiment": "demo", "seed": 0, "planner": {"depth": 15, "queries": 2000}}
+
+
+def square(task):
+    """A cheap deterministic episode: its metrics are a function of the seed only."""
+    return {"value": task.seed % 1000, "square": (task.seed % 1000) ** 2}
+
+
+def run(path, config=CONFIG, episodes=5, cells=({"policy": "a"}, {"policy": "b"})):
+    with ResultsFile(path, config, version="test") as results:
+        ran = run_episodes(results, plan_tasks(cells, episodes, config["seed"]), square, SerialExecutor())
+        return ran, results.records, results.notes
+
+
+def test_records_hold_parameters_metrics_configuration_and_version(tmp_path):
+    path = tmp_path / "demo.jsonl"
+    ran, records, notes = run(path)
+    assert ran == 10 and notes == []
+    on_disk = read_records(path)
+    assert on_disk == records
+    first = on_disk[0]
+    assert first["cell"] == "policy=a" and first["episode"] == 0 and first["policy"] == "a"
+    assert first["seed"] == derive_seed(0, "policy=a", 0)
+    assert first["value"] == first["seed"] % 1000
+    assert first["config"] == CONFIG and first["fingerprint"] == fingerprint(CONFIG) and first["version"] == "test"
+    assert path.read_bytes().endswith(b"\n") and len(path.read_bytes().splitlines()) == 10
+
+
+def test_resume_runs_only_missing_episodes_and_extends_to_more(tmp_path):
+    path = tmp_path / "demo.jsonl"
+    run(path, episodes=3)
+    ran, records, notes = run(path, episodes=3)
+    assert ran == 0 and len(records) == 6 and "resuming from 6 finished episodes" in notes[0]
+    ran, records, _ = run(path, episodes=5)  # --episodes raised: only the new ones run
+    assert ran == 4 and len(records) == 10
+    fresh = tmp_path / "fresh.jsonl"
+    run(fresh, episodes=5)
+    assert sorted_records(read_records(path)) == sorted_records(read_records(fresh))
+
+
+def test_truncated_last_line_is_dropped_reported_and_rerun(tmp_path):
+    path = tmp_path / "demo.jsonl"
+    run(path, episodes=2)
+    whole = path.read_bytes()
+    lines = whole.splitlines(keepends=True)
+    path.write_bytes(b"".join(lines[:3]) + lines[3][: len(lines[3]) // 2])  # a write cut in the middle
+    ran, records, notes = run(path, episodes=2)
+    assert ran == 1 and len(records) == 4
+    assert any("dropped a truncated last line" in n and "line 4" in n for n in notes)
+    assert sorted_records(read_records(path)) == sorted_records(json.loads(x) for x in lines)
+
+
+def test_complete_last_record_missing_only_its_newline_is_kept(tmp_path):
+    path = tmp_path / "demo.jsonl"
+    run(path, episodes=2)
+    path.write_bytes(path.read_bytes()[:-1])
+    ran, records, notes = run(path, episodes=2)
+    assert ran == 0 and len(records) == 4
+    assert not any("dropped" in n for n in notes)
+    assert path.read_bytes().endswith(b"}\n") and len(read_records(path)) == 4
+
+
+def test_corrupt_line_in_the_middle_is_an_error_naming_file_and_line(tmp_path):
+    path = tmp_path / "demo.jsonl"
+    run(path, episodes=2)
+    lines = path.read_bytes().splitlines(keepends=True)
+    lines[1] = b'{"cell": "policy=a", "episo\n'
+    path.write_bytes(b"".join(lines))
+    with pytest.raises(ResultsFileError, match=r"demo\.jsonl, line 2: not a JSON record"):
+        run(path, episodes=2)
+    lines[1] = b'{"unrelated": 1}\n'
+    path.write_bytes(b"".join(lines))
+    with pytest.raises(ResultsFileError, match=r"line 2: not a pomdpkit results record \(missing cell, episode"):
+        run(path, episodes=2)
+
+
+def test_results_of_another_configuration_are_refused_naming_the_keys(tmp_path):
+    path = tmp_path / "demo.jsonl"
+    run(path, episodes=2)
+    before = path.read_bytes()
+    other = {**CONFIG, "seed": 1, "planner": {"depth": 10, "queries": 2000}}
+    with pytest.raises(ResultsFileError) as error:
+        run(path, config=other, episodes=2)
+    message = str(error.value)
+    assert "planner.depth: file has 15, this run has 10" in message
+    assert "seed: file has 0, this run has 1" in message
+    assert "queries" not in message
+    assert "another --out directory" in message and "delete the file" in message
+    assert path.read_bytes() == before  # nothing mixed in
+
+
+def test_a_file_in_use_by_another_run_is_refused(tmp_path):
+    path = tmp_path / "demo.jsonl"
+    with ResultsFile(path, CONFIG, "test"):
+        with pytest.raises(ResultsFileError, match="in use by another run"):
+            ResultsFile(path, CONFIG, "test")
+    ResultsFile(path, CONFIG, "test").close()  # the lock goes with the first run
+
+
+def test_a_different_version_is_reported_but_resumed(tmp_path):
+    path = tmp_path / "demo.jsonl"
+    run(path, episodes=1)
+    with ResultsFile(path, CONFIG, version="newer") as results:
+        assert len(results.records) == 2
+        assert any("version test, this is newer" in n for n in results.notes)
+
+
+def test_metrics_may_not_shadow_parameters(tmp_path):
+    with ResultsFile(tmp_path / "x.jsonl", CONFIG, "test") as results:
+        with pytest.raises(ValueError, match=r"metrics named like parameters: \['policy'\]"):
+            run_episodes(results, plan_tasks([{"policy": "a"}], 1, 0), lambda t: {"policy": 1}, SerialExecutor())
+        with pytest.raises(ValueError, match="reserved keys"):
+            results.append("c", 0, 0, {"seed": 3})
+
+
+KILL_SCRIPT = """
+import sys, time
+from pomdpkit.executors import SerialExecutor
+from pomdpkit.results import ResultsFile, plan_tasks, run_episodes
+sys.path.insert(0, sys.argv[2])
+from test_results import CONFIG, square
+
+def slow_square(task):
+    time.sleep(0.02)
+    return square(task)
+
+with ResultsFile(sys.argv[1], CONFIG, "test") as results:
+    run_episodes(results, plan_tasks([{"policy": "a"}, {"policy": "b"}], 100, 0), slow_square, SerialExecutor())
+"""
+
+
+def test_resume_after_kill_9_loses_nothing_and_repeats_nothing(tmp_path):
+    path = tmp_path / "demo.jsonl"
+    process = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(path), os.path.dirname(__file__)])
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and (not path.exists() or path.read_bytes().count(b"\n") < 20):
+        time.sleep(0.01)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert process.returncode == -signal.SIGKILL
+    survived = read_records(path)
+    assert 20 <= len(survived) < 200
+    ran, records, _ = run(path, episodes=100)
+    assert ran == 200 - len(survived)
+    fresh = tmp_path / "fresh.jsonl"
+    run(fresh, episodes=100)
+    assert sorted_records(read_records(path)) == sorted_records(read_records(fresh))
+
+
+def test_derive_seed_depends_only_on_its_key():
+    seeds = {derive_seed(7, cell, i) for cell in ("policy=a", "policy=b") for i in range(100)}
+    assert len(seeds) == 200
+    assert derive_seed(7, "policy=a", 3) == derive_seed(7, "policy=a", 3) != derive_seed(8, "policy=a", 3)
+    tasks = plan_tasks([{"policy": "b"}, {"policy": "a"}], 3, 7)
+    assert [t.seed for t in tasks[3:]] == [derive_seed(7, "policy=a", i) for i in range(3)]
+
+
+@given(st.integers(0, 2**63), st.text(max_size=20), st.integers(0, 10**6))
+def test_derive_seed_is_a_32_bit_seed(base, cell, episode):
+    assert 0 <= derive_seed(base, cell, episode) < 2**32
+
+
+def test_differing_keys_walks_nested_mappings():
+    a = {"x": 1, "p": {"d": 15, "c": 20.0}, "only_a": 0}
+    b = {"x": 1, "p": {"d": 10, "c": 20.0}}
+    assert differing_keys(a, b) == ["only_a", "p.d"]
+    assert fingerprint(a) == fingerprint(dict(reversed(list(a.items())))) != fingerprint(b)
+
+
+class FakeClock:
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+def test_progress_bar_shows_rate_and_eta_and_counts_resumed_items(tmp_path):
+    clock, out = FakeClock(), tmp_path / "bar.txt"
+    with open(out, "w") as stream:
+        bar = Progress(100, label="demo", done=20, stream=stream, enabled=True, clock=clock, width=10)
+        clock.now = 10.0
+        bar.update(40)
+        assert bar.rate == pytest.approx(4.0) and bar.eta == pytest.approx(10.0)
+        assert bar.render() == "demo |######    | 60/100  60% 4.00/s ETA 10s"
+        bar.close()
+    assert out.read_text().endswith("ETA 10s\x1b[K\n")
+
+
+def test_progress_bar_is_silent_when_not_a_terminal(tmp_path):
+    with open(tmp_path / "bar.txt", "w") as stream:
+        with Progress(3, stream=stream) as bar:
+            bar.update(3)
+    assert (tmp_path / "bar.txt").read_text() == ""
+    assert [format_duration(s) for s in (42, 187, 7500, float("nan"))] == ["42s", "3m07s", "2h05m", "?"]
