@@ -1,0 +1,161 @@
+"""What every online planner shares: the budget loop, ``info``, failure handling, the updater and root sampling.
+
+A subclass implements ``_search(belief, queries, deadline) -> (root_actions, queries_done, max_depth, extra)``
+where ``root_actions`` lists ``(action, n, q)`` for each action at the root.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from pomdpkit import POMDP, Categorical, Deterministic, Particles, Policy
+
+from .estimators import leaf_estimator
+from .params import RAISE, SearchParams
+
+_ROOT_BLOCK = 1024  # root states drawn per refill of a categorical or particle belief
+
+
+class SearchError(RuntimeError):
+    """The search produced no usable action; the message says why and how to avoid it."""
+
+
+def finite_actions(problem: POMDP) -> tuple | None:
+    """``problem.actions()`` as a tuple, or None when it is a space with ``sample(rng)`` and no length."""
+    actions = problem.actions()
+    if hasattr(actions, "__len__"):
+        actions = tuple(actions)
+        if not actions:
+            raise ValueError(f"{type(problem).__name__}.actions() is empty: a planner needs at least one action")
+        return actions
+    if callable(getattr(actions, "sample", None)):
+        return None
+    raise TypeError(
+        f"{type(problem).__name__}.actions() returned {actions!r}: return a finite sequence of actions or a space "
+        "with sample(rng)"
+    )
+
+
+def require_planning_model(problem: Any, solver_name: str) -> None:
+    """Raise a clear error when ``problem`` lacks what an online planner needs: a POMDP with a generative model
+    (``step``, or ``transition``/``observation``/``reward``) and a discount in (0, 1]."""
+    if not isinstance(problem, POMDP):
+        raise TypeError(f"{solver_name}.solve needs a pomdpkit.POMDP, got {type(problem).__name__}")
+    if not problem.has_generative_model():
+        raise TypeError(
+            f"{solver_name} simulates {type(problem).__name__} with step(state, action, rng): implement step, or "
+            "transition(), observation() and reward()"
+        )
+    gamma = getattr(problem, "discount", None)
+    if not isinstance(gamma, int | float) or not 0.0 < gamma <= 1.0:
+        raise ValueError(f"{type(problem).__name__}.discount must be in (0, 1], got {gamma!r}")
+
+
+def state_sampler(belief: Any, rng: np.random.Generator) -> Callable[[], Any]:
+    """A function returning one state drawn from ``belief`` per call.
+
+    Categorical and particle beliefs are sampled by inverting their cumulative weights on blocks of uniforms (the
+    same distribution as ``belief.sample`` at a fraction of the cost); any other belief calls ``belief.sample(rng)``.
+    """
+    if isinstance(belief, Deterministic):
+        value = belief.value
+        return lambda: value
+    if isinstance(belief, Categorical | Particles):
+        values = belief.values if isinstance(belief, Categorical) else belief.states
+        weights = belief.probabilities if isinstance(belief, Categorical) else belief.weights
+        cumulative = np.cumsum(weights)
+        cumulative[-1] = np.inf  # rounding must never send a draw past the last value
+        block: list[int] = []
+
+        def draw() -> Any:
+            if not block:
+                block.extend(np.searchsorted(cumulative, rng.random(_ROOT_BLOCK), side="right").tolist()[::-1])
+            return values[block.pop()]
+
+        return draw
+    sample = getattr(belief, "sample", None)
+    if not callable(sample):
+        raise TypeError(f"a belief must have sample(rng); got {type(belief).__name__}")
+    return lambda: sample(rng)
+
+
+class OnlinePlanner(Policy):
+    """A policy that plans at every step from the current belief by simulating ``problem``."""
+
+    def __init__(self, solver: SearchParams, problem: POMDP):
+        require_planning_model(problem, type(solver).__name__)
+        self.solver = solver
+        self.problem = problem
+        self.rng = solver.make_rng()
+        self.actions = finite_actions(problem)
+        self.estimate_leaf = leaf_estimator(solver.rollout, problem, self.actions)
+        self._updater = None
+
+    @property
+    def updater(self) -> Any:
+        """The belief updater this planner expects (default: ``problem.default_updater()``)."""
+        if self._updater is None:
+            self._updater = self.problem.default_updater()
+        return self._updater
+
+    @updater.setter
+    def updater(self, updater: Any) -> None:
+        self._updater = updater
+
+    def seed(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+
+    def action_info(self, belief: Any) -> tuple[Any, dict]:
+        """Plan from ``belief``; ``info`` holds ``queries``, ``search_time`` and ``cpu_time`` (s), ``max_depth`` and
+        ``actions`` (``{"action", "n", "q"}`` per root action); see the subclass for more."""
+        solver = self.solver
+        start, cpu_start = time.perf_counter(), time.process_time()
+        deadline = start + solver.max_time if math.isfinite(solver.max_time) else None
+        try:
+            root_actions, queries, max_depth, extra = self._search(belief, solver.tree_queries, deadline)
+            action = _best_action(root_actions)
+        except Exception as error:
+            if solver.default_action is RAISE:
+                error.add_note(f"{type(solver).__name__}: pass default_action=... to fall back instead of raising")
+                raise
+            warnings.warn(
+                f"{type(solver).__name__} search failed ({type(error).__name__}: {error}); returning "
+                f"default_action={solver.default_action!r}",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            return solver.default_action, {"error": f"{type(error).__name__}: {error}", "queries": 0,
+                                           "search_time": time.perf_counter() - start, "max_depth": 0,
+                                           "actions": [], "default_action_used": True}
+        info = {
+            "queries": queries,
+            "search_time": time.perf_counter() - start,
+            "cpu_time": time.process_time() - cpu_start,
+            "max_depth": max_depth,
+            "actions": [{"action": a, "n": n, "q": q} for a, n, q in root_actions],
+        }
+        info.update(extra)
+        return action, info
+
+    def _search(self, belief: Any, queries: int, deadline: float | None):
+        raise NotImplementedError
+
+
+def _best_action(root_actions: list[tuple[Any, int, float]]) -> Any:
+    """The visited root action with the highest Q (the first one on a tie)."""
+    best, best_q = None, -math.inf
+    for action, n, q in root_actions:
+        if n > 0 and q > best_q:
+            best, best_q = action, q
+    if best is None:
+        raise SearchError(
+            "no simulation took an action at the root: every sampled state is terminal (or the budget allowed no "
+            "simulation); plan only from beliefs over non-terminal states"
+        )
+    return best

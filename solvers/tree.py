@@ -1,0 +1,129 @@
+"""The search tree as parallel lists indexed by node id: no Python object per node.
+
+Two kinds of node alternate. A *history* node h (an action-observation history) has, at index h of the history
+lists: ``h_visits`` N(h) (simulations that chose an action there), ``h_arrivals`` (simulations that moved into it),
+``h_particles`` (the states those simulations carried), ``h_depth`` (actions from the root), ``h_observation``
+(the observation that led to it) and ``h_actions`` (its action-node ids). An *action* node (h, a) has, at its index
+of the action lists: ``a_visits`` N(h, a), ``a_value`` Q(h, a) (mean discounted return), ``a_action`` (the action),
+``a_children`` (observation key -> history node id), ``a_child_list`` (the same ids in creation order) and
+``a_outcomes`` (the child id of every transition taken, so that a uniform pick from it chooses a child in
+proportion to its arrivals in O(1); filled by progressive widening only).
+
+Lists grow by appending; node 0 is the root. :meth:`SearchTree.subtree` copies the part under one history node
+into a fresh tree (tree reuse), so a tree handed out in ``info["tree"]`` is never changed afterwards.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def observation_key(observation: Any) -> Any:
+    """A dictionary key for ``observation``: itself when hashable, its bytes for a numpy array."""
+    if isinstance(observation, np.ndarray):
+        return ("ndarray", observation.shape, observation.dtype.str, observation.tobytes())
+    try:
+        hash(observation)
+    except TypeError:
+        raise TypeError(
+            f"observation {observation!r} is not hashable: the tree keys its branches by observation; return "
+            "tuples, numbers or numpy arrays"
+        ) from None
+    return observation
+
+
+class SearchTree:
+    """An action-observation tree; see the module docstring for the layout."""
+
+    def __init__(self) -> None:
+        self.h_visits: list[int] = []
+        self.h_arrivals: list[int] = []
+        self.h_particles: list[list] = []
+        self.h_depth: list[int] = []
+        self.h_observation: list[Any] = []
+        self.h_actions: list[list[int]] = []
+        self.a_visits: list[int] = []
+        self.a_value: list[float] = []
+        self.a_action: list[Any] = []
+        self.a_children: list[dict] = []
+        self.a_child_list: list[list[int]] = []
+        self.a_outcomes: list[list[int]] = []
+        self.add_history(None, 0)
+
+    @property
+    def n_histories(self) -> int:
+        return len(self.h_visits)
+
+    @property
+    def n_action_nodes(self) -> int:
+        return len(self.a_visits)
+
+    def add_history(self, observation: Any, depth: int) -> int:
+        """A new history node (no actions yet, no visits); returns its id."""
+        self.h_visits.append(0)
+        self.h_arrivals.append(0)
+        self.h_particles.append([])
+        self.h_depth.append(depth)
+        self.h_observation.append(observation)
+        self.h_actions.append([])
+        return len(self.h_visits) - 1
+
+    def add_action(self, history: int, action: Any, visits: int, value: float) -> int:
+        """A new action node under ``history`` starting at ``visits`` and ``value``; returns its id."""
+        self.a_visits.append(visits)
+        self.a_value.append(value)
+        self.a_action.append(action)
+        self.a_children.append({})
+        self.a_child_list.append([])
+        self.a_outcomes.append([])
+        self.h_actions[history].append(len(self.a_visits) - 1)
+        return len(self.a_visits) - 1
+
+    def add_observation(self, action_node: int, key: Any, observation: Any, depth: int) -> int:
+        """A new history node at ``depth``, reached from ``action_node`` by ``observation`` (dictionary key ``key``)."""
+        child = self.add_history(observation, depth)
+        self.a_children[action_node][key] = child
+        self.a_child_list[action_node].append(child)
+        return child
+
+    def max_depth(self) -> int:
+        """Depth (in actions) of the deepest history node."""
+        return max(self.h_depth)
+
+    def child(self, history: int, action: Any, observation: Any) -> int | None:
+        """The history node under ``history`` reached by ``action`` then ``observation``, if the tree has it."""
+        key = observation_key(observation)
+        for node in self.h_actions[history]:
+            if same_action(self.a_action[node], action):
+                return self.a_children[node].get(key)
+        return None
+
+    def subtree(self, history: int) -> SearchTree:
+        """A new tree holding a copy of everything under ``history`` (which becomes node 0), statistics unchanged."""
+        new = SearchTree()
+        base_depth = self.h_depth[history]
+        pending = [(history, 0)]
+        while pending:
+            old_h, new_h = pending.pop()
+            new.h_visits[new_h] = self.h_visits[old_h]
+            new.h_arrivals[new_h] = self.h_arrivals[old_h]
+            new.h_particles[new_h] = list(self.h_particles[old_h])
+            new.h_observation[new_h] = self.h_observation[old_h]
+            for old_a in self.h_actions[old_h]:
+                new_a = new.add_action(new_h, self.a_action[old_a], self.a_visits[old_a], self.a_value[old_a])
+                new_ids = {}
+                for key, old_child in self.a_children[old_a].items():
+                    new_ids[old_child] = new.add_observation(new_a, key, None, self.h_depth[old_child] - base_depth)
+                    pending.append((old_child, new_ids[old_child]))
+                new.a_child_list[new_a] = [new_ids[old] for old in self.a_child_list[old_a]]
+                new.a_outcomes[new_a] = [new_ids[old] for old in self.a_outcomes[old_a]]
+        return new
+
+
+def same_action(a: Any, b: Any) -> bool:
+    """Action equality that also works for numpy arrays."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return bool(np.array_equal(a, b))
+    return a == b
