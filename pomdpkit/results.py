@@ -19,7 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -253,14 +253,24 @@ def cell_name(params: Mapping[str, Any]) -> str:
     return ",".join(f"{k}={v}" for k, v in params.items())
 
 
-def plan_tasks(cells: Iterable[Mapping[str, Any]], episodes: int, base_seed: int) -> list[EpisodeTask]:
-    """``episodes`` tasks per cell, cell by cell; episode i of a cell has seed ``derive_seed(base, cell, i)``."""
+def plan_tasks(cells: Iterable[Mapping[str, Any]], episodes: int, base_seed: int,
+               seed_by: Sequence[str] | None = None) -> list[EpisodeTask]:
+    """``episodes`` tasks per cell, cell by cell; episode i of a cell has seed ``derive_seed(base, key, i)``.
+
+    The seed key is the cell's name, or with ``seed_by`` the name of just those parameters: cells that agree on
+    them share their seeds (common random numbers: e.g. every policy faces the same traffic in episode i, so
+    their differences are measured more precisely).
+    """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     tasks = []
     for params in cells:
         cell = cell_name(params)
-        tasks.extend(EpisodeTask(cell, i, derive_seed(base_seed, cell, i), dict(params)) for i in range(episodes))
+        missing = [k for k in seed_by or () if k not in params]
+        if missing:
+            raise ValueError(f"cell {cell} lacks the seed parameters {missing}")
+        key = cell if seed_by is None else cell_name({k: params[k] for k in seed_by})
+        tasks.extend(EpisodeTask(cell, i, derive_seed(base_seed, key, i), dict(params)) for i in range(episodes))
     return tasks
 
 

@@ -182,6 +182,19 @@ def test_derive_seed_depends_only_on_its_key():
     assert [t.seed for t in tasks[3:]] == [derive_seed(7, "policy=a", i) for i in range(3)]
 
 
+def test_cells_agreeing_on_the_seed_parameters_share_seeds():
+    cells = [{"turn": t, "policy": p} for t in ("left", "right") for p in ("ttc", "pomcp")]
+    tasks = plan_tasks(cells, 4, 7, seed_by=["turn"])
+    by_cell = {}
+    for t in tasks:
+        by_cell.setdefault(t.cell, []).append(t.seed)
+    assert by_cell["turn=left,policy=ttc"] == by_cell["turn=left,policy=pomcp"]
+    assert by_cell["turn=left,policy=ttc"] == [derive_seed(7, "turn=left", i) for i in range(4)]
+    assert by_cell["turn=left,policy=ttc"] != by_cell["turn=right,policy=ttc"]
+    with pytest.raises(ValueError, match="lacks the seed parameters"):
+        plan_tasks(cells, 1, 0, seed_by=["density"])
+
+
 @given(st.integers(0, 2**63), st.text(max_size=20), st.integers(0, 10**6))
 def test_derive_seed_is_a_32_bit_seed(base, cell, episode):
     assert 0 <= derive_seed(base, cell, episode) < 2**32
