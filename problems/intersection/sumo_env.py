@@ -1,0 +1,376 @@
+"""The T-junction's test world: the real SUMO simulator (libsumo, in-process) as a pomdpkit Environment.
+
+One episode: ``reset(seed)`` (re)loads SUMO, lets main-road traffic flow for ``warmup`` seconds, inserts the
+ego standing with its front bumper on the minor road's stop line and returns the first
+:class:`~pomdpkit.problems.intersection.observation.Observation`. Each ``step(a)`` commands the ego's speed
+``clip(v + a dt, 0, max_speed)`` for one SUMO step of ``dt`` = 0.25 s and returns
+``(Observation, reward, done, info)``.
+
+Choices:
+
+- Dynamics: ``--step-method.ballistic`` (positions advance by ``dt (v + v') / 2``). The ego runs with speed
+  mode 32 (no safe-speed, acceleration, right-of-way or junction checks) and lane-change mode 0, so SUMO never
+  overrides the command. When the command clips at v' = 0, SUMO spreads the stop over the whole step.
+- Traffic: main-road cars only, going straight, driving SUMO's IDM (:class:`DriverParameters`). ``density`` is
+  the paper's probability of a vehicle per second, *in total over both directions*, split evenly: each lane
+  gets a SUMO ``<flow probability="density/2">``. One lane saturates at about 0.45 veh/s (IDM, tau = 1 s), so
+  densities above ~0.9 queue at the road's ends and the realised flow stays below the nominal one.
+- Observation: other cars whose *true centre* lies within ``sensor_range`` of the junction centre; their
+  centres (SUMO reports front bumpers; centre = front - length/2 along the heading) and speeds get white
+  Gaussian noise (``sigma_position`` per axis, ``sigma_speed``) from a Generator seeded from the episode seed;
+  headings are exact. The ego's state is exact: ``s`` = SUMO's odometer + depart position, converted to the
+  arc length of ``geometry.ego_path(turn)`` (the network's turn shapes are that path, see ``network.py``).
+- Termination: collision (SUMO's ``--collision.action warn``, junctions checked, a collision being actual
+  contact: ``--collision.mingap-factor 0``), crossing (ego ``s`` >= path length) or ``timeout``.
+- ``info`` of every step carries the metrics so far (``metrics.py``); the final step's are the episode's.
+- Seeds: ``reset(seed)`` derives SUMO's ``--seed`` and the sensor-noise Generator from
+  ``numpy.random.SeedSequence(seed)``; the same seed gives an identical episode. ``reset()`` without a seed
+  draws the next seed from a Generator seeded with ``config.seed``.
+
+libsumo runs one simulation per process: SUMO starts once per process and later episodes ``load`` anew
+(a few ms). Only the most recently reset environment of a process is usable; run parallel episodes in
+separate processes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from typing import Any
+
+import attrs
+import numpy as np
+
+from pomdpkit.environment import Environment
+
+from .export import EpisodeTrace
+from .geometry import TJunctionGeometry
+from .metrics import BRAKING_THRESHOLD, STOPPED_SPEED, MetricsAccumulator
+from .network import (
+    EASTBOUND_ROUTE,
+    EGO_ROUTES,
+    INSTALL_HINT,
+    WESTBOUND_ROUTE,
+    SumoMissingError,
+    minor_start_s,
+    network_file,
+    work_directory,
+)
+from .observation import EgoState, Observation
+from .reward import ACCELERATIONS, Reward
+
+DT = 0.25
+"""SUMO step length and decision period (s)."""
+
+EGO_ID = "ego"
+EGO_SPEED_MODE = 32  # all of SUMO's checks off: the commanded speed is applied as is
+_positive = attrs.validators.gt(0)
+_non_negative = attrs.validators.ge(0)
+
+
+@attrs.frozen
+class DriverParameters:
+    """The other drivers: SUMO's IDM car-following model (SUMO vType attributes in brackets).
+
+    Desired speed: ``max_speed * f`` capped at ``max_speed``, with the speed factor ``f`` drawn per car from
+    a normal(1, ``speed_deviation``) truncated to [0.8, 1.2], so about half the cars cruise at ``max_speed``.
+    ``emergency_decel`` 4.5 m/s^2 is a realistic hard-braking limit for a passenger car (dry road, no ABS
+    emergency stop): SUMO's cars cannot brake harder, so an ego cutting in too close causes a collision.
+    """
+
+    accel: float = attrs.field(default=2.0, validator=_positive)  # IDM a (accel), m/s^2
+    decel: float = attrs.field(default=3.0, validator=_positive)  # IDM b, comfortable deceleration (decel), m/s^2
+    emergency_decel: float = attrs.field(default=4.5, validator=_positive)  # hardest braking (emergencyDecel)
+    tau: float = attrs.field(default=1.0, validator=_positive)  # IDM time headway T (tau), s
+    min_gap: float = attrs.field(default=2.0, validator=_non_negative)  # IDM s0 (minGap), m
+    delta: float = attrs.field(default=4.0, validator=_positive)  # IDM acceleration exponent (delta)
+    speed_deviation: float = attrs.field(default=0.1, validator=_non_negative)  # std of the speed factor
+
+    def __attrs_post_init__(self):
+        if self.emergency_decel < self.decel:
+            raise ValueError(f"emergency_decel ({self.emergency_decel}) must be >= decel ({self.decel})")
+
+
+def _drivers(value: Any) -> DriverParameters:
+    return DriverParameters(**value) if isinstance(value, dict) else value
+
+
+@attrs.frozen
+class SumoIntersectionConfig:
+    """Configuration of the SUMO world; units m, s, m/s. See the module docstring for the choices."""
+
+    turn: str = attrs.field(default="left", validator=attrs.validators.in_(("left", "right")))
+    density: float = attrs.field(default=0.2, validator=[_non_negative, attrs.validators.le(2.0)])  # veh/s total
+    sigma_position: float = attrs.field(default=0.1, validator=_non_negative)  # m, per axis
+    sigma_speed: float = attrs.field(default=0.1, validator=_non_negative)  # m/s
+    sensor_range: float = attrs.field(default=100.0, validator=_positive)  # m from the junction centre
+    max_speed: float = attrs.field(default=13.88, validator=_positive)  # speed limit of all cars and the ego
+    drivers: DriverParameters = attrs.field(factory=DriverParameters, converter=_drivers,
+                                            validator=attrs.validators.instance_of(DriverParameters))
+    timeout: float = attrs.field(default=60.0, validator=_positive)  # episode time limit, s
+    warmup: float = attrs.field(default=30.0, validator=_non_negative)  # traffic time before the ego appears, s
+    seed: int = attrs.field(default=0, validator=[attrs.validators.instance_of(int), _non_negative])
+    braking_threshold: float = attrs.field(default=BRAKING_THRESHOLD, validator=_non_negative)  # m/s^2
+    stopped_speed: float = attrs.field(default=STOPPED_SPEED, validator=_non_negative)  # m/s
+    discount: float = attrs.field(default=0.95, validator=[_positive, attrs.validators.le(1.0)])
+    geometry: TJunctionGeometry = attrs.field(factory=TJunctionGeometry)
+
+    @property
+    def max_steps(self) -> int:
+        """Steps until the timeout: pass at least this as ``max_steps`` to ``simulate``."""
+        return math.ceil(self.timeout / DT - 1e-9)
+
+
+def routes_xml(config: SumoIntersectionConfig) -> str:
+    """SUMO vehicle types, routes and the two main-road flows of ``config``."""
+    d, g = config.drivers, config.geometry
+    size = f'length="{g.car_length}" width="{g.car_width}" maxSpeed="{config.max_speed}"'
+    lines = [
+        "<routes>",
+        f'  <vType id="car" carFollowModel="IDM" accel="{d.accel}" decel="{d.decel}" '
+        f'emergencyDecel="{d.emergency_decel}" tau="{d.tau}" minGap="{d.min_gap}" delta="{d.delta}" {size} '
+        f'speedFactor="normc(1,{d.speed_deviation},0.8,1.2)"/>',
+        # The ego's limits never bind (speed mode 32); they only need to admit every command.
+        f'  <vType id="ego" accel="4" decel="5" emergencyDecel="9" {size} speedFactor="1" color="1,0,0"/>',
+        f'  <route id="eastbound" edges="{" ".join(EASTBOUND_ROUTE)}"/>',
+        f'  <route id="westbound" edges="{" ".join(WESTBOUND_ROUTE)}"/>',
+    ]
+    lines += [f'  <route id="ego_{turn}" edges="{" ".join(edges)}"/>' for turn, edges in EGO_ROUTES.items()]
+    if config.density > 0:
+        for flow, route in (("east", "eastbound"), ("west", "westbound")):
+            lines.append(
+                f'  <flow id="{flow}" type="car" route="{route}" begin="0" end="1e7" '
+                f'probability="{config.density / 2}" departLane="0" departPos="base" departSpeed="max"/>'
+            )
+    lines.append("</routes>")
+    return "\n".join(lines)
+
+
+def _centre_states(raw: np.ndarray, length: float) -> np.ndarray:
+    """SUMO's rows [x_front, y_front, angle_deg, v, a] (n, 5) -> rows [x, y, theta, v, a] (n, 5).
+
+    (x, y) is the car's centre, half of ``length`` (m) behind the front bumper along the heading; theta in [-pi, pi).
+    """
+    theta = np.remainder(np.radians(raw[:, 2]) + math.pi, 2 * math.pi) - math.pi
+    x = raw[:, 0] - length / 2 * np.sin(theta)
+    y = raw[:, 1] - length / 2 * np.cos(theta)
+    return np.column_stack([x, y, theta, raw[:, 3], raw[:, 4]])
+
+
+def _libsumo():
+    try:
+        import libsumo
+    except ImportError as error:
+        raise SumoMissingError(f"libsumo is not installed ({error}); {INSTALL_HINT}") from error
+    return libsumo
+
+
+_started = False  # libsumo has a running simulation in this process
+_active: object | None = None  # the environment whose episode that simulation is
+
+
+class SumoIntersectionEnv(Environment):
+    """The T-junction in SUMO: ``reset(seed) -> Observation``, ``step(a) -> (Observation, r, done, info)``.
+
+    Construct with a :class:`SumoIntersectionConfig` and/or its fields as keywords, e.g.
+    ``SumoIntersectionEnv(turn="right", density=0.4)``.
+    """
+
+    dt = DT
+
+    def __init__(self, config: SumoIntersectionConfig | None = None, **fields: Any):
+        try:
+            config = attrs.evolve(config, **fields) if config else SumoIntersectionConfig(**fields)
+        except TypeError as error:
+            names = ", ".join(f.name for f in attrs.fields(SumoIntersectionConfig))
+            raise TypeError(f"{error}; SumoIntersectionEnv takes the configuration fields {names}") from None
+        self.config = config
+        self.discount = config.discount
+        self.reward_model = Reward()
+        self.path = config.geometry.ego_path(config.turn)
+        self._seeds = np.random.default_rng(config.seed)
+        self._sigma = np.array([config.sigma_position, config.sigma_position, config.sigma_speed])
+        self._first: Observation | None = None
+        self._done = True
+        self.trace: EpisodeTrace | None = None
+
+    @property
+    def max_steps(self) -> int:
+        return self.config.max_steps
+
+    @property
+    def _traci(self):
+        return _libsumo()
+
+    @property
+    def _start_time(self) -> float:
+        """SUMO time (s) at which the ego stands on the stop line: the first whole step after the warm-up."""
+        return (math.ceil(self.config.warmup / DT - 1e-9) + 1) * DT
+
+    def __getstate__(self) -> dict:
+        # A pickled copy (e.g. sent to a worker process) is a fresh environment with the same configuration.
+        return {"config": self.config}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["config"])
+
+    # --- episode ----------------------------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> Observation:
+        """Start an episode (see the module docstring); returns the first observation, also kept as prior()."""
+        global _active
+        self._done = True
+        if seed is None:
+            seed = int(self._seeds.integers(2**63))
+        if not isinstance(seed, int | np.integer) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        sumo_seeds, noise_seeds = np.random.SeedSequence(int(seed)).spawn(2)
+        self._noise = np.random.default_rng(noise_seeds)
+        self._load(int(sumo_seeds.generate_state(1)[0] >> 1))
+        _active = self
+        sim, vehicle = self._traci.simulation, self._traci.vehicle
+        if self._start_time > DT:
+            sim.step(self._start_time - DT)  # warm-up (a target time of 0 would mean "one step")
+        lane_length = self.config.geometry.minor_length
+        vehicle.add(EGO_ID, f"ego_{self.config.turn}", typeID="ego", depart="now", departLane="0",
+                    departPos=str(lane_length), departSpeed="0")
+        sim.step()
+        if EGO_ID not in vehicle.getIDList():
+            raise RuntimeError("SUMO did not insert the ego on the minor road's stop line")
+        vehicle.setSpeedMode(EGO_ID, EGO_SPEED_MODE)
+        vehicle.setLaneChangeMode(EGO_ID, 0)
+        vehicle.setSpeed(EGO_ID, 0.0)
+        if abs(sim.getTime() - self._start_time) > 1e-9:
+            raise RuntimeError(f"SUMO is at t = {sim.getTime()} s, expected {self._start_time} s")
+        self._s_offset = lane_length + minor_start_s(self.config.geometry)
+        self._metrics = MetricsAccumulator(DT, self.config.braking_threshold, self.config.stopped_speed)
+        self._done = False
+        self.seed = int(seed)
+        self.trace = EpisodeTrace(DT, header=self._header())
+        self._first, _ = self._observe()
+        return self._first
+
+    def prior(self) -> Observation:
+        """The first observation of the episode: what the belief updater is initialised with."""
+        if self._first is None:
+            raise RuntimeError("call reset(seed) before prior()")
+        return self._first
+
+    def step(self, action: float) -> tuple[Observation, float, bool, dict]:
+        """Apply acceleration ``action`` (m/s^2, one of ACCELERATIONS) for one step of dt = 0.25 s."""
+        self._check_usable()
+        try:
+            a = float(action)
+        except (TypeError, ValueError):
+            a = math.nan
+        if a not in ACCELERATIONS:
+            raise ValueError(f"action must be an acceleration in {ACCELERATIONS} (m/s^2), got {action!r}")
+        vehicle = self._traci.vehicle
+        v = vehicle.getSpeed(EGO_ID)
+        vehicle.setSpeed(EGO_ID, min(max(v + a * DT, 0.0), self.config.max_speed))
+        self._traci.simulation.step()
+        observation, scene = self._observe()
+        collided = EGO_ID in self._traci.simulation.getCollidingVehiclesIDList()
+        crossed = observation.ego.s >= self.path.length
+        self._metrics.add_step(scene[:, 1], scene[:, 0])
+        timeout = observation.time >= self.config.timeout - 1e-9
+        reward = self.reward_model(a, collided, crossed)
+        self._done = collided or crossed or timeout
+        info = {**self._metrics.result(collided, crossed, timeout).as_dict(), "time": observation.time}
+        self.trace.add_action(a, reward)
+        if self._done:
+            self.trace.metrics = info
+        return observation, reward, self._done, info
+
+    def close(self) -> None:
+        """End this environment's episode; SUMO itself stays loaded for the process's next environment."""
+        global _active
+        self._done = True
+        if _active is self:
+            _active = None
+
+    def export(self, beliefs=None) -> dict:
+        """The current episode as the export dict of ``export.py`` (``beliefs``: optional, one per frame)."""
+        if self.trace is None:
+            raise RuntimeError("no episode to export: call reset(seed) and step() first")
+        return self.trace.to_dict(beliefs)
+
+    # --- SUMO -------------------------------------------------------------------------------------------
+    def _sumo_arguments(self, sumo_seed: int) -> list[str]:
+        directory = work_directory()
+        routes_text = routes_xml(self.config)
+        routes = directory / f"routes-{hashlib.sha1(routes_text.encode()).hexdigest()[:12]}.rou.xml"
+        if not routes.exists():
+            routes.write_text(routes_text + "\n")
+        self._error_log = directory / "sumo-errors.log"
+        return [
+            "--net-file", str(network_file(self.config.geometry, self.config.max_speed)),
+            "--route-files", str(routes),
+            "--step-length", str(DT),
+            "--step-method.ballistic", "true",
+            "--collision.action", "warn",
+            "--collision.check-junctions", "true",
+            "--collision.mingap-factor", "0",
+            "--time-to-teleport", "-1",  # jammed cars wait instead of jumping ahead
+            "--seed", str(sumo_seed),
+            "--no-step-log", "true",
+            "--no-warnings", "true",
+            "--error-log", str(self._error_log),
+        ]
+
+    def _load(self, sumo_seed: int) -> None:
+        global _started
+        traci = _libsumo()  # outside the try: a missing libsumo is not a failed start
+        arguments = self._sumo_arguments(sumo_seed)
+        try:
+            if _started:
+                traci.load(arguments)
+            else:
+                traci.start(["sumo", *arguments])
+                _started = True
+        except Exception as error:
+            _started = False
+            log = self._error_log.read_text().strip() if self._error_log.exists() else ""
+            raise RuntimeError(
+                f"SUMO failed to start: {log or error}\n(arguments: {' '.join(arguments)}); if SUMO is not "
+                f"installed properly, {INSTALL_HINT}"
+            ) from error
+
+    def _check_usable(self) -> None:
+        if self._done:
+            raise RuntimeError("the episode is over (or never started): call reset(seed) first")
+        if _active is not self:
+            raise RuntimeError(
+                "another SumoIntersectionEnv was reset in this process and replaced this one's simulation "
+                "(libsumo runs one simulation per process); use one environment per process"
+            )
+
+    def _observe(self) -> tuple[Observation, np.ndarray]:
+        """Read SUMO, record a frame, return the Observation and the scene's true [speed, accel] rows (n, 2)."""
+        vehicle = self._traci.vehicle
+        ids = vehicle.getIDList()
+        raw = np.array([(*vehicle.getPosition(i), vehicle.getAngle(i), vehicle.getSpeed(i),
+                         vehicle.getAcceleration(i)) for i in ids], dtype=float).reshape(-1, 5)
+        states = _centre_states(raw, self.config.geometry.car_length)
+        is_ego = np.array([i == EGO_ID for i in ids], dtype=bool)
+        ego_row = states[is_ego][0]
+        ego = EgoState(vehicle.getDistance(EGO_ID) + self._s_offset, ego_row[3], ego_row[4])
+        car_ids = [i for i in ids if i != EGO_ID]
+        cars = states[~is_ego]
+        seen = np.hypot(cars[:, 0], cars[:, 1]) <= self.config.sensor_range
+        observed_ids = tuple(i for i, keep in zip(car_ids, seen, strict=True) if keep)
+        true = cars[seen]
+        noise = self._noise.standard_normal((len(true), 3)) * self._sigma
+        measured = np.column_stack([true[:, :2] + noise[:, :2], true[:, 2], true[:, 3] + noise[:, 2]])
+        time = self._traci.simulation.getTime() - self._start_time
+        observation = Observation(ego, observed_ids, measured, time)
+        self.trace.add_frame(time, (ego.s, ego.v, ego.a, *ego_row[:3]), car_ids, cars, observed_ids, measured)
+        return observation, true[:, 3:5]
+
+    def _header(self) -> dict:
+        return {
+            "turn": self.config.turn,
+            "seed": self.seed,
+            "config": attrs.asdict(self.config, recurse=True),
+            "geometry": attrs.asdict(self.config.geometry),
+            "ego_path": np.round(self.path.points, 4).tolist(),
+        }
