@@ -1,0 +1,188 @@
+"""The T-junction's command-line plug-ins: ``pomdpkit experiment NAME ...`` and ``pomdpkit intersection ...``.
+
+``pomdpkit experiment tables --episodes 100 --workers 2 --out results`` runs (or resumes) an experiment of
+``experiments.py`` and writes ``results/tables.jsonl``, ``results/tables.md`` and ``results/tables.png``;
+``pomdpkit intersection --policy ttc --turn left --seed 3`` runs one SUMO episode and prints it step by step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import os
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import pomdpkit
+from pomdpkit.executors import make_executor
+from pomdpkit.results import ResultsFileError, read_records
+
+from .experiments import (
+    EXPERIMENTS,
+    POLICIES,
+    make_env,
+    make_policy,
+    make_problem,
+    results_path,
+    run_experiment,
+    select_cells,
+)
+from .experiments import write_report as write_experiment_report
+
+SETTINGS_HELP = ("override a setting, GROUP.KEY=VALUE with GROUP planner (POMCP-DPW parameters), problem (the "
+                 "planning model) or env (the SUMO world); e.g. --set planner.tree_queries=500 --set env.timeout=30")
+
+
+def _literal(text: str) -> Any:
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+
+
+def parse_only(items: Sequence[str]) -> dict[str, Any]:
+    """``["policy=ttc", "turn=left"]`` -> ``{"policy": "ttc", "turn": "left"}`` (values as in parse_settings)."""
+    only = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--only expects KEY=VALUE (e.g. --only policy=ttc), got {item!r}")
+        only[key] = _literal(text)
+    return only
+
+
+def parse_settings(items: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """``["planner.tree_queries=500", "env.timeout=30"]`` -> ``{"planner": {"tree_queries": 500}, "env": {...}}``;
+    values are Python literals where they parse as one, strings otherwise."""
+    settings: dict[str, dict[str, Any]] = {"planner": {}, "problem": {}, "env": {}}
+    for item in items:
+        key, sep, text = item.partition("=")
+        group, dot, name = key.partition(".")
+        if not sep or not dot or not name or group not in settings:
+            raise SystemExit(f"--set expects planner.KEY=VALUE, problem.KEY=VALUE or env.KEY=VALUE, got {item!r}")
+        settings[group][name] = _literal(text)
+    return settings
+
+
+def experiment_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="pomdpkit experiment",
+        description="Run (or resume) one of the seed paper's experiments in SUMO; write NAME.jsonl as episodes "
+                    "finish, then NAME.md and NAME.png. Interrupt at any time: the same command resumes.",
+        epilog="experiments: " + "; ".join(f"{e.name}: {e.description}" for e in EXPERIMENTS.values()))
+    parser.add_argument("name", choices=sorted(EXPERIMENTS), help="the experiment")
+    parser.add_argument("--episodes", type=int, help="episodes per table cell or sweep point (default: the "
+                        "paper's 1000; fidelity: 20 SUMO runs)")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                        help="worker processes (default: the number of CPUs; 0 runs in this process)")
+    parser.add_argument("--out", default="results", help="output directory (default: results)")
+    parser.add_argument("--scheduler", help="a Dask scheduler address (tcp://host:8786), or 'local' for a Dask "
+                        "cluster on this machine (needs pip install 'pomdpkit[cluster]')")
+    parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    parser.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE", help=SETTINGS_HELP)
+    parser.add_argument("--only", action="append", default=[], metavar="KEY=VALUE",
+                        help="run only the cells with this parameter value, e.g. --only policy=ttc --only turn=left")
+    parser.add_argument("--report-only", action="store_true",
+                        help="only rewrite NAME.md and NAME.png from the episodes already in NAME.jsonl")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def experiment_command(argv: list[str]) -> int:
+    """``pomdpkit experiment NAME [--episodes N] [--workers W] [--out DIR] [--scheduler ADDRESS] [--seed K]``."""
+    args = experiment_parser().parse_args(argv)
+    experiment = EXPERIMENTS[args.name]
+    if args.only:
+        try:
+            experiment = select_cells(experiment, parse_only(args.only))
+        except ValueError as error:
+            raise SystemExit(f"--only: {error}") from None
+    episodes = args.episodes if args.episodes is not None else experiment.episodes
+    if episodes < 1:
+        raise SystemExit(f"--episodes must be >= 1, got {episodes}")
+    path = results_path(args.out, experiment)
+    try:
+        if args.report_only:
+            if not path.exists():
+                raise SystemExit(f"{path} does not exist: run the experiment first (without --report-only)")
+            records = read_records(path)
+        else:
+            print(f"{experiment.name}: {len(experiment.cells)} cells x {episodes} episodes -> {path}")
+            with make_executor(args.workers, args.scheduler) as executor:
+                records = run_experiment(experiment, episodes, args.out, executor, args.seed,
+                                         parse_settings(args.set), progress=False if args.no_progress else None,
+                                         notify=lambda note: print(note, file=sys.stderr))
+    except ResultsFileError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: every finished episode is saved in {path}; run the same command to resume",
+              file=sys.stderr)
+        return 130
+    for written in write_experiment_report(experiment, records, args.out):
+        print(f"wrote {written}")
+    print((path.with_suffix(".md")).read_text())
+    return 0
+
+
+# --- one episode, step by step ------------------------------------------------------------------------------
+def episode_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pomdpkit intersection",
+                                     description="Run one T-junction episode in SUMO and print it step by step.")
+    parser.add_argument("--policy", choices=POLICIES, default="pomcp", help="default: pomcp (POMCP-DPW)")
+    parser.add_argument("--turn", choices=("left", "right"), default="left", help="default: left")
+    parser.add_argument("--density", type=float, default=0.2, help="vehicles per second (default 0.2)")
+    parser.add_argument("--threshold", type=float, default=4.5, help="TTC threshold in s (default 4.5)")
+    parser.add_argument("--action-cost", type=float, help="POMCP action cost (default: Table I's)")
+    parser.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    parser.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE", help=SETTINGS_HELP)
+    parser.add_argument("--export", metavar="PATH.json", help="save the episode export (with the beliefs)")
+    parser.add_argument("--gif", metavar="PATH.gif", help="render the episode as an animated GIF")
+    return parser
+
+
+def _format_step(t: int, observation: Any, action: float, reward: float, info: dict) -> str:
+    ego = observation.ego
+    line = (f"{t:4d}  t={observation.time:6.2f} s  a={action:+.0f}  s={ego.s:6.2f} m  v={ego.v:5.2f} m/s  "
+            f"cars={len(observation.ids):2d}  r={reward:8.2f}")
+    if "queries" in info:
+        line += f"  queries={info['queries']}"
+    if "search_time" in info:
+        line += f"  search={info['search_time'] * 1000:.0f} ms"
+    return line
+
+
+def episode_command(argv: list[str]) -> int:
+    """``pomdpkit intersection [--policy pomcp|ttc|random] [--turn left|right] [--seed K] ...``."""
+    args = episode_parser().parse_args(argv)
+    settings = parse_settings(args.set)
+    params: dict[str, Any] = {"policy": args.policy, "turn": args.turn, "density": args.density}
+    if args.policy == "ttc":
+        params["threshold"] = args.threshold
+    if args.action_cost is not None:
+        params["action_cost"] = args.action_cost
+    problem = make_problem(params, settings["problem"])
+    policy = make_policy(params, problem, settings["planner"], args.seed)
+    with make_env(params, settings["env"]) as env:
+        history = pomdpkit.simulate(env, policy, updater=problem.default_updater(),
+                                    max_steps=env.max_steps + 1, seed=args.seed)
+        print(f"{args.policy} policy, {args.turn} turn, density {args.density}, seed {args.seed}")
+        for t, (obs, a, r, info) in enumerate(zip(history.observations, history.actions, history.rewards,
+                                                  history.action_infos, strict=True), start=1):
+            print(_format_step(t, obs, a, r, info))
+        final = history.final_info
+        print("outcome: " + ", ".join(f"{k}={final[k]}" for k in ("collision", "success", "timeout",
+                                                                   "time_to_cross", "braking_time",
+                                                                   "waiting_time") if k in final))
+        if args.export or args.gif:
+            from .render import belief_frames, render_episode
+
+            data = env.export(belief_frames(history.beliefs))
+            if args.export:
+                from .export import save_episode
+
+                print(f"wrote {save_episode(data, args.export)}")
+            if args.gif:
+                print(f"wrote {render_episode(data, args.gif)}")
+    return 0

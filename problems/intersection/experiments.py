@@ -1,0 +1,219 @@
+"""The seed paper's experiments on the T-junction, run in SUMO: definitions, the episode, running, reporting.
+
+Each :class:`Experiment` is a list of cells (a table cell or a sweep point: policy, turn, density and the swept
+parameter) and a number of episodes per cell (the paper: 1000). :func:`run_experiment` runs the episodes that
+``DIR/NAME.jsonl`` does not hold yet on an executor and appends each record as it finishes (see
+``pomdpkit.results``), then :func:`write_report` writes ``DIR/NAME.md`` and the PNG figures.
+
+- ``tables``: Tables II and III: right and left turns at density 0.2; POMCP-DPW, TTC (4.5 s) and random.
+- ``threshold``: Fig. 5: the TTC policy's metrics against its threshold, 0.1..5.0 s, right turn, density 0.2.
+- ``tradeoff``: Fig. 6: collision rate against time to cross as POMCP's action cost and TTC's threshold vary.
+- ``density``: Fig. 7: POMCP and TTC over densities 0.1..0.9, right turn.
+- ``fidelity``: the planning model's position-prediction error against SUMO by horizon (``fidelity.py``).
+
+Seeds: episode i of a cell uses ``derive_seed(seed, "turn=..,density=..", i)``: every policy and parameter value
+meets the same traffic in episode i (common random numbers), whatever the workers.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import attrs
+
+import pomdpkit
+from pomdpkit.executors import process_resource
+from pomdpkit.results import EpisodeTask, ResultsFile, plan_tasks, run_episodes
+
+from . import paper
+from .reward import ACCELERATIONS, Reward
+
+POLICIES = ("pomcp", "ttc", "random")
+EPISODE_METRICS = ("collision", "success", "timeout", "time_to_cross", "braking_time", "waiting_time")
+"""The final-``info`` keys of the SUMO world recorded for every episode (definitions in ``metrics.py``)."""
+
+TABLE_ACTION_COST = 5.0
+"""The action cost of Table I: maintaining speed costs 4.99, see :func:`action_costs`."""
+
+
+def action_costs(cost: float) -> dict[float, float]:
+    """Per-step action rewards for the action cost ``cost`` (> 0), keeping Table I's offsets between actions.
+
+    ``cost`` = 5 gives Table I (accelerate -4.98, maintain -4.99, moderate brake -5.0, strong brake -5.02);
+    the trade-off sweep scales the cost of time with it while forward motion stays the cheapest.
+    """
+    if not cost > 0.03:
+        raise ValueError(f"action cost must exceed 0.03 so that every action costs something, got {cost}")
+    table = Reward().action_costs
+    return {a: table[a] + TABLE_ACTION_COST - cost for a in ACCELERATIONS}
+
+
+def _grid(start: float, stop: float, step: float) -> tuple[float, ...]:
+    n = round((stop - start) / step)
+    return tuple(round(start + i * step, 10) for i in range(n + 1))
+
+
+THRESHOLDS = _grid(0.1, 5.0, 0.1)
+"""TTC thresholds of Figs. 5 and 6 (s)."""
+ACTION_COSTS = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0, 40.0, 50.0, 75.0, 100.0, 150.0,
+                200.0, 300.0, 500.0, 1000.0)
+"""POMCP action costs of Fig. 6 (the paper shows 20 points without their costs; these span slow to reckless)."""
+DENSITIES = _grid(0.1, 0.9, 0.1)
+"""Traffic densities of Fig. 7 (vehicles per second, both directions together)."""
+
+
+@attrs.frozen
+class Experiment:
+    """One experiment: its cells, the metrics it reports, episodes per cell and the parameters that pick the
+    traffic (``seed_by``: cells agreeing on them share their episodes' seeds)."""
+
+    name: str
+    description: str
+    cells: tuple = attrs.field(converter=tuple)
+    metrics: tuple = paper.METRICS
+    episodes: int = 1000
+    seed_by: tuple = ("turn", "density")
+
+
+def _cell(policy: str, turn: str = "right", density: float = 0.2, **swept: float) -> dict:
+    if policy == "ttc":
+        swept.setdefault("threshold", paper.TTC_THRESHOLD)
+    return {"policy": policy, "turn": turn, "density": density, **swept}
+
+
+EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
+    Experiment("tables", "Tables II and III: POMCP-DPW, TTC (4.5 s) and random, right and left turns, density 0.2",
+               [_cell(p, turn) for turn in ("right", "left") for p in POLICIES]),
+    Experiment("threshold", "Fig. 5: TTC metrics against the threshold (0.1-5.0 s), right turn, density 0.2",
+               [_cell("ttc", threshold=t) for t in THRESHOLDS],
+               metrics=("collision_rate", "time_to_cross", "braking_time", "waiting_time")),
+    Experiment("tradeoff", "Fig. 6: collision rate vs time to cross, POMCP action cost and TTC threshold varied",
+               [_cell("ttc", threshold=t) for t in THRESHOLDS]
+               + [_cell("pomcp", action_cost=c) for c in ACTION_COSTS],
+               metrics=("time_to_cross", "collision_rate", "success_rate")),
+    Experiment("density", "Fig. 7: POMCP-DPW and TTC over traffic densities 0.1-0.9, right turn",
+               [_cell(p, density=d) for d in DENSITIES for p in ("pomcp", "ttc")],
+               metrics=("success_rate", "time_to_cross", "braking_time", "waiting_time")),
+    Experiment("fidelity", "Prediction error of the planning model against SUMO by horizon (paper: 2.15 m at "
+               "10 steps)", [{"turn": "right", "density": 0.2}], metrics=(), episodes=20),
+)}
+
+
+def select_cells(experiment: Experiment, only: Mapping[str, Any]) -> Experiment:
+    """The experiment restricted to the cells whose parameters equal ``only``'s (e.g. ``{"policy": "ttc"}``)."""
+    unknown = sorted(set(only) - {k for cell in experiment.cells for k in cell})
+    if unknown:
+        known = sorted({k for cell in experiment.cells for k in cell})
+        raise ValueError(f"{experiment.name} has no cell parameter {unknown}; its parameters are {known}")
+    cells = [c for c in experiment.cells if all(k in c and c[k] == v for k, v in only.items())]
+    if not cells:
+        raise ValueError(f"no cell of {experiment.name} has {dict(only)}")
+    return attrs.evolve(experiment, cells=cells)
+
+
+def experiment_config(experiment: Experiment, seed: int, overrides: Mapping[str, Mapping[str, Any]]) -> dict:
+    """The configuration a results file is bound to: what decides the records besides each cell's parameters.
+
+    ``overrides`` holds ``planner`` (POMCP-DPW parameters over ``paper_planner``'s), ``problem`` (the planning
+    model's configuration) and ``env`` (the SUMO world's) settings. Episodes per cell, workers and the output
+    directory are not part of it: a run may be extended with more episodes or resumed on other workers.
+    """
+    unknown = set(overrides) - {"planner", "problem", "env"}
+    if unknown:
+        raise ValueError(f"unknown settings groups {sorted(unknown)}: use planner.*, problem.* or env.*")
+    return {"experiment": experiment.name, "seed": int(seed),
+            **{group: dict(sorted(overrides.get(group, {}).items())) for group in ("planner", "problem", "env")}}
+
+
+# --- one episode (runs in a worker process) ---------------------------------------------------------------
+def make_problem(params: Mapping[str, Any], problem_overrides: Mapping[str, Any]):
+    """The planning model for a cell: its turn, Table I's reward or the cell's ``action_cost``."""
+    from . import TJunction
+
+    config = dict(problem_overrides)
+    if "action_cost" in params:
+        config["reward"] = Reward(action_costs=action_costs(params["action_cost"]))
+    return TJunction(turn=params["turn"], **config)
+
+
+def make_policy(params: Mapping[str, Any], problem: Any, planner_overrides: Mapping[str, Any], seed: int):
+    """The cell's policy on ``problem``: POMCP-DPW (``paper_planner``), TTC (the cell's threshold) or random."""
+    from . import TTCPolicy, paper_planner
+
+    policy = params["policy"]
+    if policy == "pomcp":
+        return paper_planner(problem, seed=seed, **planner_overrides)
+    if policy == "ttc":
+        return TTCPolicy(problem, threshold=params["threshold"])
+    if policy == "random":
+        return pomdpkit.RandomPolicy(problem, seed)
+    raise ValueError(f"unknown policy {policy!r}; choose one of {POLICIES}")
+
+
+def make_env(params: Mapping[str, Any], env_overrides: Mapping[str, Any]):
+    return pomdpkit.make_env("tjunction-sumo", turn=params["turn"], density=params["density"], **env_overrides)
+
+
+def sumo_episode(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -> dict:
+    """Run ``task`` in ``env`` (a SUMO world reset with the task's seed); return the episode's metrics."""
+    problem = make_problem(task.params, settings["problem"])
+    policy = make_policy(task.params, problem, settings["planner"], task.seed)
+    history = pomdpkit.simulate(env, policy, updater=problem.default_updater(), max_steps=env.max_steps + 1,
+                                seed=task.seed, keep_beliefs=False)
+    info = history.final_info
+    missing = [k for k in EPISODE_METRICS if k not in info]
+    if missing:
+        raise RuntimeError(f"the environment's final info lacks the metrics {missing}")
+    return {**{k: info[k] for k in EPISODE_METRICS}, "steps": history.steps,
+            "discounted_return": history.discounted_return}
+
+
+def run_task(settings: Mapping[str, Any], task: EpisodeTask) -> dict:
+    """One episode in this worker process's SUMO world, which is reused while the turn, density and settings
+    stay the same (libsumo allows one simulation per process)."""
+    episode = fidelity_episode if settings["experiment"] == "fidelity" else sumo_episode
+    key = (task.params["turn"], task.params["density"], repr(sorted(settings["env"].items())))
+    with process_resource("sumo", key, lambda: make_env(task.params, settings["env"])) as env:
+        return episode(task, env, settings)
+
+
+def fidelity_episode(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -> dict:
+    from .fidelity import prediction_errors
+
+    return prediction_errors(env, make_problem(task.params, settings["problem"]), task.seed)
+
+
+# --- running and reporting --------------------------------------------------------------------------------
+def results_path(out: str | os.PathLike, experiment: Experiment) -> Path:
+    return Path(out) / f"{experiment.name}.jsonl"
+
+
+def run_experiment(experiment: Experiment, episodes: int, out: str | os.PathLike, executor: Any, seed: int = 0,
+                   overrides: Mapping[str, Mapping[str, Any]] | None = None, progress: bool | None = None,
+                   notify: Callable[[str], None] = print, episode: Callable | None = None) -> list[dict]:
+    """Run the missing episodes of ``experiment`` (``episodes`` per cell) into ``out/NAME.jsonl``; return all
+    records. ``notify`` receives the results file's notes (resuming, a dropped truncated line). ``episode``
+    replaces the SUMO episode function ``(settings, task) -> metrics`` (for tests); it must be picklable."""
+    config = experiment_config(experiment, seed, overrides or {})
+    tasks = plan_tasks(experiment.cells, episodes, seed, seed_by=experiment.seed_by)
+    function = functools.partial(episode or run_task, config)
+    with ResultsFile(results_path(out, experiment), config, pomdpkit.__version__) as results:
+        for note in results.notes:
+            notify(note)
+        run_episodes(results, tasks, function, executor, label=experiment.name, progress=progress)
+        return list(results.records)
+
+
+def write_report(experiment: Experiment, records: Sequence[Mapping], out: str | os.PathLike) -> list[Path]:
+    """Write ``out/NAME.md`` (ours beside the paper's) and the experiment's figures; return the paths."""
+    from .plots import plot_experiment
+    from .tables import report_markdown
+
+    out = Path(out)
+    markdown = out / f"{experiment.name}.md"
+    markdown.write_text(report_markdown(experiment, records))
+    return [markdown, *plot_experiment(experiment, records, out)]

@@ -1,0 +1,146 @@
+"""Render an exported episode (``export.py`` format) as an animated GIF, or a PNG strip without pillow.
+
+Each frame shows the roads and the ego's path, the other cars (true footprints, grey), the ego (red), the
+belief (one cross per tracked car at its IMM mean position, labelled with the CA mode probability) and the
+action about to be taken. Frames advance at the decision period, so the GIF plays in real time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .plots import pyplot
+
+ACTION_NAMES = {2.0: "accelerate", 0.0: "maintain speed", -2.0: "brake", -4.0: "brake hard"}
+VIEW = (-50.0, 50.0, -28.0, 16.0)  # x min, x max, y min, y max (m)
+STRIP_FRAMES = 8
+
+
+def footprint(x: float, y: float, theta: float, length: float, width: float) -> np.ndarray:
+    """Corners (4, 2) of a car centred at (x, y) heading ``theta`` (radians clockwise from north)."""
+    forward = np.array([math.sin(theta), math.cos(theta)])
+    left = np.array([-forward[1], forward[0]])
+    half_l, half_w = length / 2 * forward, width / 2 * left
+    centre = np.array([x, y])
+    return np.array([centre + half_l + half_w, centre + half_l - half_w, centre - half_l - half_w,
+                     centre - half_l + half_w])
+
+
+def belief_frames(beliefs: Sequence[Any]) -> list[dict]:
+    """Per frame ``{car id: {"mean": [x, vx, ax, y, vy, ay], "modes": [p_CV, p_CA]}}`` from the T-junction
+    beliefs of a History (the export's optional ``beliefs``)."""
+    frames = []
+    for belief in beliefs:
+        means, modes = belief.track_means(), belief.mode_probabilities()
+        frames.append({str(i): {"mean": means[k], "modes": modes[k]} for k, i in enumerate(belief.ids)})
+    return frames
+
+
+def _draw_roads(ax, data: Mapping[str, Any]) -> None:
+    g = data["geometry"]
+    lane, half = g["lane_width"], g["junction_half"]
+    x0, x1, y0, y1 = VIEW
+    ax.add_patch(pyplot().Rectangle((x0, -lane), x1 - x0, 2 * lane, color="0.85", zorder=0))
+    ax.add_patch(pyplot().Rectangle((-lane, y0), 2 * lane, -lane - y0, color="0.85", zorder=0))
+    ax.plot([x0, -lane], [0, 0], [lane, x1], [0, 0], color="gold", linestyle="--", linewidth=1, zorder=1)
+    ax.plot([0, 0], [y0, -lane], color="gold", linestyle="--", linewidth=1, zorder=1)
+    ax.plot([-lane, lane], [-half, -half], color="white", linewidth=2, zorder=1)  # the stop line
+    path = np.asarray(data["ego_path"])
+    ax.plot(path[:, 0], path[:, 1], color="tab:red", linestyle=":", linewidth=1, zorder=1)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def _car_states(data: Mapping[str, Any], frame: int) -> list[tuple[str, float, float, float]]:
+    cars = []
+    for car_id, track in data["cars"].items():
+        frames = track["frames"]
+        k = int(np.searchsorted(frames, frame))
+        if k < len(frames) and frames[k] == frame:
+            cars.append((car_id, track["x"][k], track["y"][k], track["theta"][k]))
+    return cars
+
+
+def draw_frame(ax, data: Mapping[str, Any], frame: int) -> list:
+    """Draw ``frame``'s cars, beliefs and caption on ``ax`` (roads drawn separately); returns the artists to
+    remove before the next frame."""
+    plt = pyplot()
+    g = data["geometry"]
+    size = (g["car_length"], g["car_width"])
+    artists = []
+    for _, x, y, theta in _car_states(data, frame):
+        artists.append(ax.add_patch(plt.Polygon(footprint(x, y, theta, *size), color="0.45", zorder=2)))
+    ego = data["ego"]
+    artists.append(ax.add_patch(plt.Polygon(footprint(ego["x"][frame], ego["y"][frame], ego["theta"][frame],
+                                                      *size), color="tab:red", zorder=3)))
+    beliefs = data.get("beliefs")
+    if beliefs:
+        for track in beliefs[frame].values():
+            if "mean" not in track:
+                continue
+            mx, my = track["mean"][0], track["mean"][3]
+            artists.append(ax.plot(mx, my, "x", color="tab:blue", markersize=6, zorder=4)[0])
+            if "modes" in track and VIEW[0] < mx < VIEW[1]:
+                artists.append(ax.text(mx, my + 2.0, f"CA {track['modes'][-1]:.2f}", fontsize=6, ha="center",
+                                       color="tab:blue", zorder=4))
+    actions = data["actions"]
+    if frame < len(actions):
+        a = actions[frame]
+        caption = f"t = {data['time'][frame]:5.2f} s   v = {ego['v'][frame]:5.2f} m/s   action {a:+.0f} m/s²"
+        caption += f" ({ACTION_NAMES.get(float(a), '?')})"
+    else:
+        outcome = data.get("metrics", {})
+        result = "collision" if outcome.get("collision") else "crossed" if outcome.get("success") else "timeout"
+        caption = f"t = {data['time'][frame]:5.2f} s   {result}"
+    ax.set_title(caption, fontsize=9, loc="left")  # replaced, not added, on every frame
+    return artists
+
+
+def render_episode(data: Mapping[str, Any], path: str | Path, every: int = 1) -> Path:
+    """Write the episode as an animated GIF at ``path`` (every ``every``-th frame); without pillow, a PNG strip
+    of a few frames at ``path`` with the suffix ``.png``. Returns the path written."""
+    plt = pyplot()
+    path = Path(path)
+    frames = list(range(0, len(data["time"]), max(1, every)))
+    if frames[-1] != len(data["time"]) - 1:
+        frames.append(len(data["time"]) - 1)
+    try:
+        import PIL  # noqa: F401 - PillowWriter needs it
+        from matplotlib.animation import FuncAnimation, PillowWriter
+    except ImportError:
+        return _render_strip(data, path.with_suffix(".png"), frames)
+    fig, ax = plt.subplots(figsize=(8, 4))
+    _draw_roads(ax, data)
+    drawn: list = []
+
+    def update(frame: int) -> list:
+        for artist in drawn:
+            artist.remove()
+        drawn[:] = draw_frame(ax, data, frame)
+        return drawn
+
+    animation = FuncAnimation(fig, update, frames=frames, blit=False)
+    animation.save(path, writer=PillowWriter(fps=max(1, round(1 / (data["dt"] * max(1, every))))))
+    plt.close(fig)
+    return path
+
+
+def _render_strip(data: Mapping[str, Any], path: Path, frames: Sequence[int]) -> Path:
+    plt = pyplot()
+    chosen = [frames[round(i)] for i in np.linspace(0, len(frames) - 1, min(STRIP_FRAMES, len(frames)))]
+    fig, axes = plt.subplots(len(chosen), 1, figsize=(8, 3.2 * len(chosen)), squeeze=False)
+    for ax, frame in zip(axes[:, 0], chosen, strict=True):
+        _draw_roads(ax, data)
+        draw_frame(ax, data, frame)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

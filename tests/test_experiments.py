@@ -1,0 +1,162 @@
+"""Experiments: statistics, reports and figures from small results files, the CLI, resume and refusal."""
+
+import json
+
+import attrs
+import numpy as np
+import pytest
+
+from pomdpkit.executors import SerialExecutor
+from pomdpkit.problems.intersection import paper
+from pomdpkit.problems.intersection.cli import experiment_command, parse_only, parse_settings
+from pomdpkit.problems.intersection.experiments import (
+    EXPERIMENTS,
+    action_costs,
+    experiment_config,
+    run_experiment,
+    select_cells,
+    write_report,
+)
+from pomdpkit.problems.intersection.reward import Reward
+from pomdpkit.problems.intersection.tables import (
+    comparison_table,
+    mean_estimate,
+    paper_value,
+    rate_estimate,
+    summarize,
+)
+from pomdpkit.results import read_records
+
+
+def drawn_episode(settings, task):
+    """Metrics drawn from the episode's seed (cheap and deterministic): exercises running and reporting."""
+    rng = np.random.default_rng(task.seed)
+    collision = bool(rng.random() < 0.2)
+    return {"collision": collision, "success": not collision, "timeout": False,
+            "time_to_cross": float(rng.uniform(8, 12)), "braking_time": float(rng.uniform(0, 1)),
+            "waiting_time": float(rng.uniform(0, 0.1)), "steps": int(rng.integers(30, 50)),
+            "discounted_return": float(rng.normal())}
+
+
+def test_mean_and_wilson_intervals_match_textbook_values():
+    e = mean_estimate([1.0, 2.0, 3.0, 4.0])
+    assert e.value == 2.5 and e.n == 4
+    assert e.half_width == pytest.approx(1.959963984540054 * np.std([1, 2, 3, 4], ddof=1) / 2)
+    half = rate_estimate([True] * 50 + [False] * 50)
+    assert (half.value, half.low, half.high) == pytest.approx((50.0, 40.383, 59.617), abs=1e-3)
+    zero = rate_estimate([False] * 1000)  # Wilson: upper bound z^2 / (n + z^2) at 0 successes
+    assert zero.value == 0.0 and zero.low == 0.0 and zero.high == pytest.approx(100 * 3.8415 / 1003.8415, abs=1e-3)
+    assert rate_estimate([True] * 10).high == 100.0
+    assert zero.format("rate", 1) == "0.0 [0.0, 0.4]" and e.format("mean", 2) == "2.50 ± 1.27"
+
+
+def test_action_costs_keep_table_one_at_cost_five():
+    assert action_costs(5.0) == pytest.approx(Reward().action_costs)
+    assert action_costs(50.0) == pytest.approx({2.0: -49.98, 0.0: -49.99, -2.0: -50.0, -4.0: -50.02})
+    with pytest.raises(ValueError, match="must exceed 0.03"):
+        action_costs(0.0)
+
+
+def test_the_experiments_cover_the_papers_grids():
+    assert len(EXPERIMENTS["tables"].cells) == 6
+    thresholds = [c["threshold"] for c in EXPERIMENTS["threshold"].cells]
+    assert thresholds[0] == 0.1 and thresholds[-1] == 5.0 and len(thresholds) == 50
+    assert {c["density"] for c in EXPERIMENTS["density"].cells} == {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9}
+    assert all(c["threshold"] == 4.5 for c in EXPERIMENTS["tables"].cells if c["policy"] == "ttc")
+    assert len(select_cells(EXPERIMENTS["tables"], {"policy": "ttc"}).cells) == 2
+    with pytest.raises(ValueError, match="no cell parameter"):
+        select_cells(EXPERIMENTS["tables"], {"colour": "red"})
+    with pytest.raises(ValueError, match="unknown settings groups"):
+        experiment_config(EXPERIMENTS["tables"], 0, {"solver": {}})
+
+
+def run_small(tmp_path, name, episodes=4, **kwargs):
+    notes = []
+    records = run_experiment(EXPERIMENTS[name], episodes, tmp_path, SerialExecutor(), seed=1,
+                             episode=drawn_episode, notify=notes.append, progress=False, **kwargs)
+    return records, notes
+
+
+def test_every_policy_meets_the_same_traffic_in_an_episode(tmp_path):
+    records, _ = run_small(tmp_path, "tables", episodes=3)
+    seeds = {}
+    for r in records:
+        seeds.setdefault((r["turn"], r["episode"]), set()).add(r["seed"])
+    assert all(len(s) == 1 for s in seeds.values()) and len(seeds) == 6
+
+
+def test_tables_report_prints_ours_with_intervals_beside_the_papers(tmp_path):
+    records, _ = run_small(tmp_path, "tables")
+    paths = write_report(EXPERIMENTS["tables"], records, tmp_path)
+    assert [p.name for p in paths] == ["tables.md", "tables.png"]
+    text = (tmp_path / "tables.md").read_text()
+    right_ttc = [r for r in records if r["turn"] == "right" and r["policy"] == "ttc"]
+    times = [r["time_to_cross"] for r in sorted(right_ttc, key=lambda r: r["episode"])]
+    ours = mean_estimate(times)
+    row = next(line for line in text.splitlines() if line.startswith("| TTC") and "10.727" in line)
+    assert f"{ours.value:.2f} ± {ours.half_width:.2f} | 10.727 |" in row
+    assert "## Table II: right turn" in text and "## Table III: left turn" in text
+    assert "| POMCP-DPW | 4 |" in text and "| 34.1028 |" in text  # random, left turn, time to cross
+    assert (tmp_path / "tables.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("name", ["threshold", "tradeoff", "density"])
+def test_sweep_reports_and_figures_are_written(tmp_path, name):
+    experiment = EXPERIMENTS[name]
+    cells = experiment.cells[::10] if name != "density" else experiment.cells[:4]
+    small = attrs.evolve(experiment, cells=cells)
+    records = run_experiment(small, 3, tmp_path, SerialExecutor(), episode=drawn_episode, progress=False)
+    paths = write_report(small, records, tmp_path)
+    text = paths[0].read_text()
+    assert paths[1].read_bytes()[:4] == b"\x89PNG"
+    if name == "threshold":
+        row = next(line for line in text.splitlines() if line.startswith("| 4.1 |"))
+        assert "| 0.3 |" in row  # the paper's collision rate at 4.1 s
+    if name == "density":
+        assert any(line.startswith("| TTC | 0.2 |") and "| 11.4025 |" in line for line in text.splitlines())
+    if name == "tradeoff":
+        assert "by action cost" in text and "| 1.0 | 3 |" in text
+
+
+def test_comparison_table_leaves_blank_where_the_paper_has_no_value():
+    summary = summarize([{"x": 0.0, "episode": 0, "waiting_time": 1.0}], ("x",), ("waiting_time",))
+    table = comparison_table(summary, ("x",), ("waiting_time",),
+                             {(0.0,): {"waiting_time": paper_value(paper.THRESHOLD_SWEEP["waiting_time"], 0.0)}})
+    assert table.splitlines()[2] == "| 0.0 | 1 | 1.0000 ± 0.0000 |  |"
+
+
+def test_resume_and_refusal_through_the_experiment_runner(tmp_path):
+    first, _ = run_small(tmp_path, "tables", episodes=2)
+    again, notes = run_small(tmp_path, "tables", episodes=3)
+    assert len(again) == 18 and again[:12] == first and "resuming from 12" in notes[0]
+    from pomdpkit.results import ResultsFileError
+
+    with pytest.raises(ResultsFileError, match="planner.tree_queries: file has '<missing>', this run has 500"):
+        run_small(tmp_path, "tables", overrides={"planner": {"tree_queries": 500}})
+
+
+def test_cli_refuses_a_mismatched_configuration_with_exit_code_2(tmp_path, capsys):
+    run_small(tmp_path, "tables", episodes=1)
+    code = experiment_command(["tables", "--out", str(tmp_path), "--workers", "0", "--seed", "7",
+                               "--episodes", "1", "--no-progress"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "seed: file has 1, this run has 7" in err and "another --out directory" in err
+    assert len(read_records(tmp_path / "tables.jsonl")) == 6
+
+
+def test_cli_report_only_rewrites_the_report_from_the_file(tmp_path, capsys):
+    run_small(tmp_path, "tables", episodes=2)
+    assert experiment_command(["tables", "--out", str(tmp_path), "--report-only"]) == 0
+    out = capsys.readouterr().out
+    assert "wrote" in out and "## Table II" in out and (tmp_path / "tables.png").exists()
+
+
+def test_settings_and_filters_parse_python_literals():
+    assert parse_settings(["planner.tree_queries=500", "env.turn=left"]) == {
+        "planner": {"tree_queries": 500}, "problem": {}, "env": {"turn": "left"}}
+    assert parse_only(["threshold=4.5", "policy=ttc"]) == {"threshold": 4.5, "policy": "ttc"}
+    with pytest.raises(SystemExit, match="planner.KEY=VALUE"):
+        parse_settings(["tree_queries=5"])
+    assert json.loads(json.dumps(experiment_config(EXPERIMENTS["density"], 3, {"env": {"timeout": 30}})))[
+        "env"] == {"timeout": 30}
