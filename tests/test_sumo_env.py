@@ -79,21 +79,43 @@ def test_the_ego_follows_the_commanded_accelerations_exactly(turn, density):
         assert steps[-1][3]["time_to_cross"] == len(steps) * DT
 
 
-def test_a_blind_full_throttle_ego_collides_in_some_seeds_and_the_collision_is_reported():
-    env = SumoIntersectionEnv(turn="left", density=0.4)
+def footprint(x, y, theta, length=5.0, width=1.8):
+    """Corners (4, 2) of a car's rectangle."""
+    f = np.array([math.sin(theta), math.cos(theta)]) * length / 2
+    r = np.array([math.cos(theta), -math.sin(theta)]) * width / 2
+    return np.array([(x, y) + f + r, (x, y) + f - r, (x, y) - f - r, (x, y) - f + r])
+
+
+def overlap(a, b):
+    """Separating-axis test, written independently of the environment's."""
+    for poly in (a, b):
+        for i in range(4):
+            edge = poly[(i + 1) % 4] - poly[i]
+            normal = (-edge[1], edge[0])
+            if (a @ normal).max() < (b @ normal).min() or (b @ normal).max() < (a @ normal).min():
+                return False
+    return True
+
+
+@pytest.mark.parametrize("turn", ["left", "right"])
+def test_a_blind_full_throttle_ego_collides_in_some_seeds_and_the_collision_is_reported(turn):
+    env = SumoIntersectionEnv(turn=turn, density=0.5)
     outcomes = []
-    for seed in range(12):
+    for seed in range(24):
         _, steps = run(env, seed, [2.0] * 100)
         _, reward, done, info = steps[-1]
         assert done and METRIC_KEYS <= set(info)
-        colliding = libsumo.simulation.getCollidingVehiclesIDList()
+        reported_by_sumo = EGO_ID in libsumo.simulation.getCollidingVehiclesIDList()
+        contacts = [any(overlap(footprint(*ego[3:6]), footprint(*car[:3])) for car in cars)
+                    for _, ego, _, cars, _, _ in env.trace.frames]
+        assert not any(contacts[:-1])  # no contact went unreported
         if info["collision"]:
-            assert EGO_ID in colliding
+            assert contacts[-1] or reported_by_sumo
             assert reward == Reward()(2.0, collided=True, crossed=False) == -2004.98
             assert not info["success"] and not info["timeout"]
         else:
+            assert not contacts[-1] and not reported_by_sumo
             assert info["success"] and reward == Reward()(2.0, collided=False, crossed=True)
-            assert EGO_ID not in colliding
         assert all(not s[2] and not s[3]["collision"] for s in steps[:-1])
         outcomes.append(info["collision"])
     assert 0 < sum(outcomes) < len(outcomes)

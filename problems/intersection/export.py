@@ -8,7 +8,8 @@ radians clockwise from north; positions are car *centres* in the junction frame 
   ``ego_path``: (m, 2) polyline of the ego's path (its front bumper follows it);
 - ``time``: (F,) episode time of each frame;
 - ``ego``: ``{"s", "v", "a", "x", "y", "theta"}``, each (F,): arc length of the front bumper along the path,
-  speed, acceleration over the last step, centre and heading;
+  speed, acceleration over the last step, and the centre and heading of its footprint (the rectangle from the
+  rear to the front bumper, both on the path; on the turn's arc its heading is the chord's);
 - ``actions``: (F-1,) commanded accelerations; ``rewards``: (F-1,);
 - ``cars``: ``{id: {"frames", "x", "y", "theta", "v", "a"}}`` the true states of every other car in the
   network; ``frames`` lists the frame indices where the car exists, the other lists align with it;

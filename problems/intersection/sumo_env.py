@@ -20,8 +20,12 @@ Choices:
   Gaussian noise (``sigma_position`` per axis, ``sigma_speed``) from a Generator seeded from the episode seed;
   headings are exact. The ego's state is exact: ``s`` = SUMO's odometer + depart position, converted to the
   arc length of ``geometry.ego_path(turn)`` (the network's turn shapes are that path, see ``network.py``).
-- Termination: collision (SUMO's ``--collision.action warn``, junctions checked, a collision being actual
-  contact: ``--collision.mingap-factor 0``), crossing (ego ``s`` >= path length) or ``timeout``.
+- Termination: collision, crossing (ego ``s`` >= path length) or ``timeout``. A collision is actual contact:
+  SUMO reports the ego among its colliding vehicles (``--collision.action warn``, junctions checked,
+  ``--collision.mingap-factor 0``) *or* the ego's footprint overlaps another car's (5 x 1.8 m rectangles from
+  the rear to the front bumper, SUMO's own vehicle shape). The footprint test is needed: in 160 blind
+  full-throttle episodes (both turns, densities 0.4 and 0.6) SUMO's junction check reported 13 of the 24
+  contacts, the others (2-29 cm deep) a step late or not at all, while it never reported one without overlap.
 - ``info`` of every step carries the metrics so far (``metrics.py``); the final step's are the episode's.
 - Seeds: ``reset(seed)`` derives SUMO's ``--seed`` and the sensor-noise Generator from
   ``numpy.random.SeedSequence(seed)``; the same seed gives an identical episode. ``reset()`` without a seed
@@ -151,10 +155,40 @@ def _centre_states(raw: np.ndarray, length: float) -> np.ndarray:
 
     (x, y) is the car's centre, half of ``length`` (m) behind the front bumper along the heading; theta in [-pi, pi).
     """
-    theta = np.remainder(np.radians(raw[:, 2]) + math.pi, 2 * math.pi) - math.pi
-    x = raw[:, 0] - length / 2 * np.sin(theta)
-    y = raw[:, 1] - length / 2 * np.cos(theta)
-    return np.column_stack([x, y, theta, raw[:, 3], raw[:, 4]])
+    states = raw.copy()
+    theta = states[:, 2] = np.remainder(np.radians(raw[:, 2]) + math.pi, 2 * math.pi) - math.pi
+    states[:, 0] -= length / 2 * np.sin(theta)
+    states[:, 1] -= length / 2 * np.cos(theta)
+    return states
+
+
+def _rectangle(x: float, y: float, theta: float, length: float, width: float) -> np.ndarray:
+    """Corners (4, 2) of a car's footprint: centre (m), heading (rad clockwise from north), size (m)."""
+    along = np.array([math.sin(theta), math.cos(theta)]) * length / 2
+    across = np.array([math.cos(theta), -math.sin(theta)]) * width / 2
+    centre = np.array([x, y])
+    return np.array([centre + along + across, centre + along - across, centre - along - across,
+                     centre - along + across])
+
+
+def _rectangles_overlap(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two rectangles (4, 2) overlap: no edge normal of either separates their projections."""
+    for corners in (a, b):
+        for edge in (corners[1] - corners[0], corners[3] - corners[0]):
+            normal = np.array([-edge[1], edge[0]])
+            pa, pb = a @ normal, b @ normal
+            if pa.max() < pb.min() or pb.max() < pa.min():
+                return False
+    return True
+
+
+def _touches(ego: np.ndarray, cars: np.ndarray, length: float, width: float) -> bool:
+    """Whether the ego's footprint (row [x, y, theta, ...]) overlaps any car's (rows of ``cars``)."""
+    near = cars[np.hypot(cars[:, 0] - ego[0], cars[:, 1] - ego[1]) < math.hypot(length, width)]
+    if not len(near):
+        return False
+    mine = _rectangle(ego[0], ego[1], ego[2], length, width)
+    return any(_rectangles_overlap(mine, _rectangle(c[0], c[1], c[2], length, width)) for c in near)
 
 
 def _libsumo():
@@ -269,7 +303,7 @@ class SumoIntersectionEnv(Environment):
         vehicle.setSpeed(EGO_ID, min(max(v + a * DT, 0.0), self.config.max_speed))
         self._traci.simulation.step()
         observation, scene = self._observe()
-        collided = EGO_ID in self._traci.simulation.getCollidingVehiclesIDList()
+        collided = self._contact or EGO_ID in self._traci.simulation.getCollidingVehiclesIDList()
         crossed = observation.ego.s >= self.path.length
         self._metrics.add_step(scene[:, 1], scene[:, 0])
         timeout = observation.time >= self.config.timeout - 1e-9
@@ -354,17 +388,30 @@ class SumoIntersectionEnv(Environment):
         is_ego = np.array([i == EGO_ID for i in ids], dtype=bool)
         ego_row = states[is_ego][0]
         ego = EgoState(vehicle.getDistance(EGO_ID) + self._s_offset, ego_row[3], ego_row[4])
+        # The ego's footprint spans its front and rear bumpers on the (curved) path, as SUMO's vehicle shape does.
+        length = self.config.geometry.car_length
+        front = raw[is_ego][0, :2]
+        rear = self._path_point(ego.s - length) if ego.s >= length else 2 * ego_row[:2] - front
+        ego_row[:2] = (front + rear) / 2
+        ego_row[2] = math.atan2(front[0] - rear[0], front[1] - rear[1])
         car_ids = [i for i in ids if i != EGO_ID]
         cars = states[~is_ego]
+        self._contact = _touches(ego_row, cars, length, self.config.geometry.car_width)
         seen = np.hypot(cars[:, 0], cars[:, 1]) <= self.config.sensor_range
         observed_ids = tuple(i for i, keep in zip(car_ids, seen, strict=True) if keep)
         true = cars[seen]
         noise = self._noise.standard_normal((len(true), 3)) * self._sigma
-        measured = np.column_stack([true[:, :2] + noise[:, :2], true[:, 2], true[:, 3] + noise[:, 2]])
+        measured = true[:, :4].copy()
+        measured[:, [0, 1, 3]] += noise
         time = self._traci.simulation.getTime() - self._start_time
         observation = Observation(ego, observed_ids, measured, time)
         self.trace.add_frame(time, (ego.s, ego.v, ego.a, *ego_row[:3]), car_ids, cars, observed_ids, measured)
         return observation, true[:, 3:5]
+
+    def _path_point(self, s: float) -> np.ndarray:
+        """(x, y) on the ego path at arc length ``s`` (m); the path's own ``pose`` is slower for one scalar."""
+        path = self.path
+        return np.array([np.interp(s, path.s, path.points[:, 0]), np.interp(s, path.s, path.points[:, 1])])
 
     def _header(self) -> dict:
         return {
