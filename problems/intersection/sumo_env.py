@@ -13,8 +13,11 @@ Choices:
   overrides the command. When the command clips at v' = 0, SUMO spreads the stop over the whole step.
 - Traffic: main-road cars only, going straight, driving SUMO's IDM (:class:`DriverParameters`). ``density`` is
   the paper's probability of a vehicle per second, *in total over both directions*, split evenly: each lane
-  gets a SUMO ``<flow probability="density/2">``. One lane saturates at about 0.45 veh/s (IDM, tau = 1 s), so
-  densities above ~0.9 queue at the road's ends and the realised flow stays below the nominal one.
+  gets a SUMO ``<flow probability="density/2">`` of cars inserted at their desired speed (``departSpeed
+  desired``: a car waits at the road's end until that is safe). A lane saturates near 0.48 veh/s, so the
+  realised flow falls below the nominal one at high densities. Measured over 300 s (seed 1), nominal ->
+  realised total flow through the junction: 0.2 -> 0.20, 0.4 -> 0.40, 0.6 -> 0.64, 0.8 -> 0.83,
+  0.9 -> 0.86, 1.0 -> 0.89, 2.0 -> 0.96 veh/s. (``departSpeed max`` would cap it at 0.69.)
 - Observation: other cars whose *true centre* lies within ``sensor_range`` of the junction centre; their
   centres (SUMO reports front bumpers; centre = front - length/2 along the heading) and speeds get white
   Gaussian noise (``sigma_position`` per axis, ``sigma_speed``) from a Generator seeded from the episode seed;
@@ -24,8 +27,9 @@ Choices:
   SUMO reports the ego among its colliding vehicles (``--collision.action warn``, junctions checked,
   ``--collision.mingap-factor 0``) *or* the ego's footprint overlaps another car's (5 x 1.8 m rectangles from
   the rear to the front bumper, SUMO's own vehicle shape). The footprint test is needed: in 160 blind
-  full-throttle episodes (both turns, densities 0.4 and 0.6) SUMO's junction check reported 13 of the 24
-  contacts, the others (2-29 cm deep) a step late or not at all, while it never reported one without overlap.
+  full-throttle episodes (both turns, densities 0.4 and 0.6, seeds 0-39) SUMO reported 13 of the 20 contacts;
+  the other 7 (2-15 cm deep, on the junction) it reported a step late or not at all. It never reported a
+  contact that the footprints did not show.
 - ``info`` of every step carries the metrics so far (``metrics.py``); the final step's are the episode's.
 - Seeds: ``reset(seed)`` derives SUMO's ``--seed`` and the sensor-noise Generator from
   ``numpy.random.SeedSequence(seed)``; the same seed gives an identical episode. ``reset()`` without a seed
@@ -78,8 +82,9 @@ class DriverParameters:
 
     Desired speed: ``max_speed * f`` capped at ``max_speed``, with the speed factor ``f`` drawn per car from
     a normal(1, ``speed_deviation``) truncated to [0.8, 1.2], so about half the cars cruise at ``max_speed``.
-    ``emergency_decel`` 4.5 m/s^2 is a realistic hard-braking limit for a passenger car (dry road, no ABS
-    emergency stop): SUMO's cars cannot brake harder, so an ego cutting in too close causes a collision.
+    ``emergency_decel`` 4.5 m/s^2: the hardest braking an ordinary driver applies in traffic (a full
+    emergency stop on a dry road reaches 8-9 m/s^2, rarely used); SUMO's cars never brake harder, so an ego
+    that cuts in too close gets hit instead of being saved by a superhuman stop.
     """
 
     accel: float = attrs.field(default=2.0, validator=_positive)  # IDM a (accel), m/s^2
@@ -144,7 +149,7 @@ def routes_xml(config: SumoIntersectionConfig) -> str:
         for flow, route in (("east", "eastbound"), ("west", "westbound")):
             lines.append(
                 f'  <flow id="{flow}" type="car" route="{route}" begin="0" end="1e7" '
-                f'probability="{config.density / 2}" departLane="0" departPos="base" departSpeed="max"/>'
+                f'probability="{config.density / 2}" departLane="0" departPos="base" departSpeed="desired"/>'
             )
     lines.append("</routes>")
     return "\n".join(lines)
