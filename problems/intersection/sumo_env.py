@@ -85,6 +85,11 @@ class DriverParameters:
     ``emergency_decel`` 4.5 m/s^2: the hardest braking an ordinary driver applies in traffic (a full
     emergency stop on a dry road reaches 8-9 m/s^2, rarely used); SUMO's cars never brake harder, so an ego
     that cuts in too close gets hit instead of being saved by a superhuman stop.
+
+    ``ignore_junction_foe_probability`` 0 (SUMO's default): drivers brake for an ego that already blocks the
+    junction. Measured with a uniformly random ego at density 0.2 (50 episodes): collision rate 0 % right and
+    0 % left; with 1 (drivers never yield to it) 68 % right and 82 % left (the paper's random policy: 9.8 %
+    and 75.7 %).
     """
 
     accel: float = attrs.field(default=2.0, validator=_positive)  # IDM a (accel), m/s^2
@@ -94,6 +99,10 @@ class DriverParameters:
     min_gap: float = attrs.field(default=2.0, validator=_non_negative)  # IDM s0 (minGap), m
     delta: float = attrs.field(default=4.0, validator=_positive)  # IDM acceleration exponent (delta)
     speed_deviation: float = attrs.field(default=0.1, validator=_non_negative)  # std of the speed factor
+    # Per step, the probability that a driver ignores a car already inside the junction (jmIgnoreJunctionFoeProb);
+    # 0: drivers always brake for an ego that blocks their lane, 1: they never do.
+    ignore_junction_foe_probability: float = attrs.field(
+        default=0.0, validator=[_non_negative, attrs.validators.le(1.0)])
 
     def __attrs_post_init__(self):
         if self.emergency_decel < self.decel:
@@ -138,7 +147,8 @@ def routes_xml(config: SumoIntersectionConfig) -> str:
         "<routes>",
         f'  <vType id="car" carFollowModel="IDM" accel="{d.accel}" decel="{d.decel}" '
         f'emergencyDecel="{d.emergency_decel}" tau="{d.tau}" minGap="{d.min_gap}" delta="{d.delta}" {size} '
-        f'speedFactor="normc(1,{d.speed_deviation},0.8,1.2)"/>',
+        f'speedFactor="normc(1,{d.speed_deviation},0.8,1.2)" '
+        f'jmIgnoreJunctionFoeProb="{d.ignore_junction_foe_probability}"/>',
         # The ego's limits never bind (speed mode 32); they only need to admit every command.
         f'  <vType id="ego" accel="4" decel="5" emergencyDecel="9" {size} speedFactor="1" color="1,0,0"/>',
         f'  <route id="eastbound" edges="{" ".join(EASTBOUND_ROUTE)}"/>',
