@@ -31,6 +31,9 @@ class CheckReport:
 
 
 def _same(a: Any, b: Any) -> bool:
+    if type(a) is type(b) and attrs.has(type(a)):  # field by field: attrs classes with eq=False compare by identity
+        fields_a, fields_b = attrs.astuple(a, recurse=False), attrs.astuple(b, recurse=False)
+        return all(_same(x, y) for x, y in zip(fields_a, fields_b, strict=True))
     try:
         return bool(np.all(np.asarray(a == b)))
     except Exception:
