@@ -1,0 +1,298 @@
+"""Compiled (numba) kernels of the T-junction's hot path: the generative step, the TTC rollout, belief sampling.
+
+These are the loops of ``reference.py`` (the readable definition; the tests check both agree number for number)
+and of the TTC rule in ``policies.py``. Noise comes in as arrays of standard normals (layout in ``state.py``) that
+the caller draws from its ``numpy.random.Generator``: handing a Generator itself to a numba function costs ~25 us
+per call, one numpy draw ~1-2 us.
+
+Each call's overhead grows with its number of array arguments, so a problem's constants travel as ONE float
+vector, the *model* (built by :func:`pack_model`):
+
+- ``[0, N_PARAMS)``: the scalars indexed below (``DT``, ``MAX_SPEED``, ...);
+- ``[THRESHOLDS, +2)``: per current mode, the normal draw below which the next mode is CV;
+- ``[DYNAMICS, +144)``: (2, 2, 6, 6): per mode (CV, CA) the transition matrix F and the noise factor S (S S^T = Q);
+- ``[PATH, end)``: (k, 4): the ego path's vertices, rows [s, x, y, heading of the segment starting there].
+
+The TTC rule's constants are a second small vector, the *policy* (:func:`pack_policy`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .reward import ACCELERATIONS
+from .state import (
+    CAR_FIELDS,
+    COLLIDED,
+    CROSSED,
+    EGO_A,
+    EGO_S,
+    EGO_V,
+    HEADER,
+    MODE,
+    NOISE_MODE,
+    NOISE_SENSOR,
+    RUNNING,
+    STATUS,
+    TIME,
+)
+
+# --- the model vector ---------------------------------------------------------------------------------------
+DT, MAX_SPEED, CAR_HALF_LENGTH, HIT_HALF_LENGTH, HIT_HALF_WIDTH = 0, 1, 2, 3, 4
+SIGMA_POSITION, SIGMA_SPEED, SENSOR_RANGE, COLLISION_REWARD, GOAL_REWARD, PATH_LENGTH, DISCOUNT = 5, 6, 7, 8, 9, 10, 11
+ACTION_COSTS = 12  # four entries, in the order of ACCELERATIONS
+ACCELERATION_VALUES = 16  # four entries: ACCELERATIONS
+N_PARAMS = 20
+THRESHOLDS = N_PARAMS
+DYNAMICS = THRESHOLDS + 2
+PATH = DYNAMICS + 2 * 2 * 6 * 6
+
+# --- the policy vector ----------------------------------------------------------------------------------------
+TTC_THRESHOLD, STOP_LINE_S, IDM_MAX_ACCELERATION, IDM_DESIRED_SPEED, IDM_DELTA = 0, 1, 2, 3, 4
+N_POLICY = 5
+
+
+def pack_model(problem) -> np.ndarray:
+    """The model vector of a ``TJunction`` (layout in the module docstring)."""
+    g, reward, path = problem.geometry, problem.reward_model, problem.path
+    p = np.zeros(N_PARAMS)
+    p[DT], p[MAX_SPEED], p[PATH_LENGTH], p[DISCOUNT] = problem.dt, problem.max_speed, path.length, problem.discount
+    p[CAR_HALF_LENGTH] = g.car_length / 2
+    p[HIT_HALF_LENGTH] = g.car_length / 2 + problem.collision_margin / 2
+    p[HIT_HALF_WIDTH] = g.car_width / 2 + problem.collision_margin / 2
+    p[SIGMA_POSITION], p[SIGMA_SPEED] = problem.sensor.sigma_position, problem.sensor.sigma_speed
+    p[SENSOR_RANGE] = problem.sensor.sensor_range
+    p[COLLISION_REWARD], p[GOAL_REWARD] = reward.collision, reward.goal
+    for k, a in enumerate(ACCELERATIONS):
+        p[ACTION_COSTS + k] = reward.action_costs[a]
+        p[ACCELERATION_VALUES + k] = a
+    F, S, thresholds = problem.motion_arrays
+    dynamics = np.stack([F, S], axis=1)
+    table = np.column_stack([path.s, path.points, np.append(path.headings, path.headings[-1])])
+    return np.concatenate([p, thresholds, dynamics.reshape(-1), table.reshape(-1)])
+
+
+def pack_policy(threshold: float, stop_line_s: float, max_acceleration: float, desired_speed: float,
+                delta: float) -> np.ndarray:
+    """The TTC rule's vector: threshold (s), stop line arc length (m) and the IDM's a (m/s^2), v0 (m/s), delta."""
+    p = np.zeros(N_POLICY)
+    p[TTC_THRESHOLD], p[STOP_LINE_S] = threshold, stop_line_s
+    p[IDM_MAX_ACCELERATION], p[IDM_DESIRED_SPEED], p[IDM_DELTA] = max_acceleration, desired_speed, delta
+    return p
+
+
+@njit(cache=True)
+def _dynamics(model):
+    return model[DYNAMICS:PATH].reshape((2, 2, 6, 6))
+
+
+@njit(cache=True)
+def _path(model):
+    return model[PATH:].reshape((-1, 4))
+
+
+@njit(cache=True)
+def advance_ego(s, v, a, dt, max_speed):
+    v_next = v + a * dt
+    if v_next < 0.0:
+        return s + v * v / (2.0 * -a), 0.0
+    if v_next > max_speed:
+        return s + dt * (v + max_speed) / 2.0, max_speed
+    return s + v * dt + a * dt * dt / 2.0, v_next
+
+
+@njit(cache=True)
+def path_pose(path, s):
+    """(x, y, theta) at arc length s of the path table, as ``geometry.Path.pose``."""
+    k = path.shape[0]
+    if s <= path[0, 0]:
+        return path[0, 1], path[0, 2], path[0, 3]
+    if s >= path[k - 1, 0]:
+        return path[k - 1, 1], path[k - 1, 2], path[k - 2, 3]
+    lo, hi = 0, k - 1  # invariant: path[lo, 0] <= s < path[hi, 0]
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if path[mid, 0] <= s:
+            lo = mid
+        else:
+            hi = mid
+    f = (s - path[lo, 0]) / (path[hi, 0] - path[lo, 0])
+    return (path[lo, 1] + f * (path[hi, 1] - path[lo, 1]), path[lo, 2] + f * (path[hi, 2] - path[lo, 2]),
+            path[lo, 3])
+
+
+@njit(cache=True)
+def _radius(theta, ax, ay, half_length, half_width):
+    along = abs(math.sin(theta) * ax + math.cos(theta) * ay)
+    across = abs(math.cos(theta) * ax - math.sin(theta) * ay)
+    return half_length * along + half_width * across
+
+
+@njit(cache=True)
+def rectangles_overlap(ax, ay, a_theta, bx, by, b_theta, half_length, half_width):
+    """The separating axis test of ``reference.rectangles_overlap``."""
+    dx, dy = bx - ax, by - ay
+    for theta in (a_theta, b_theta):
+        for axis_x, axis_y in ((math.sin(theta), math.cos(theta)), (math.cos(theta), -math.sin(theta))):
+            reach = (_radius(a_theta, axis_x, axis_y, half_length, half_width)
+                     + _radius(b_theta, axis_x, axis_y, half_length, half_width))
+            if abs(dx * axis_x + dy * axis_y) > reach:
+                return False
+    return True
+
+
+@njit(cache=True)
+def transition(state, action_index, noise, model):
+    """Next state vector and reward (``reference.reference_transition``); ``noise`` (n, >= TRANSITION_NOISE)."""
+    n = (state.shape[0] - HEADER) // CAR_FIELDS
+    dynamics, path = _dynamics(model), _path(model)
+    nxt = np.empty_like(state)
+    a = model[ACCELERATION_VALUES + action_index]
+    s, v = advance_ego(state[EGO_S], state[EGO_V], a, model[DT], model[MAX_SPEED])
+    nxt[EGO_S], nxt[EGO_V], nxt[EGO_A], nxt[TIME] = s, v, a, state[TIME] + model[DT]
+    ex, ey, etheta = path_pose(path, s)
+    ex -= model[CAR_HALF_LENGTH] * math.sin(etheta)  # the ego's centre, half a car behind its front bumper
+    ey -= model[CAR_HALF_LENGTH] * math.cos(etheta)
+    collided = False
+    for i in range(n):
+        base = HEADER + CAR_FIELDS * i
+        mode = 0 if noise[i, NOISE_MODE] < model[THRESHOLDS + int(state[base + MODE])] else 1
+        F, S = dynamics[mode, 0], dynamics[mode, 1]
+        for r in range(6):
+            total = 0.0
+            for c in range(6):
+                total += F[r, c] * state[base + c] + S[r, c] * noise[i, c]
+            nxt[base + r] = total
+        nxt[base + MODE] = mode
+        if not collided:
+            heading = math.atan2(nxt[base + 1], nxt[base + 4])
+            collided = rectangles_overlap(ex, ey, etheta, nxt[base], nxt[base + 3], heading,
+                                          model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH])
+    reward = model[ACTION_COSTS + action_index]
+    if collided:
+        nxt[STATUS] = COLLIDED
+        reward += model[COLLISION_REWARD]
+    elif s >= model[PATH_LENGTH]:
+        nxt[STATUS] = CROSSED
+        reward += model[GOAL_REWARD]
+    else:
+        nxt[STATUS] = RUNNING
+    return nxt, reward
+
+
+@njit(cache=True)
+def measure(state, noise, model):
+    """Observation rows [z_x, z_y, theta, z_v] (m, 4) of the cars in sensor range, in car order."""
+    n = (state.shape[0] - HEADER) // CAR_FIELDS
+    rows = np.empty((n, 4))
+    m = 0
+    for i in range(n):
+        base = HEADER + CAR_FIELDS * i
+        x, vx, y, vy = state[base], state[base + 1], state[base + 3], state[base + 4]
+        if math.hypot(x, y) > model[SENSOR_RANGE]:
+            continue
+        rows[m, 0] = x + model[SIGMA_POSITION] * noise[i, NOISE_SENSOR]
+        rows[m, 1] = y + model[SIGMA_POSITION] * noise[i, NOISE_SENSOR + 1]
+        rows[m, 2] = math.atan2(vx, vy)
+        rows[m, 3] = math.hypot(vx, vy) + model[SIGMA_SPEED] * noise[i, NOISE_SENSOR + 2]
+        m += 1
+    return rows[:m]
+
+
+@njit(cache=True)
+def step(state, action_index, noise, model):
+    """The generative step: (next state, observation rows of the cars in sensor range, reward)."""
+    nxt, reward = transition(state, action_index, noise, model)
+    return nxt, measure(nxt, noise, model), reward
+
+
+# --- the TTC rule on a state -----------------------------------------------------------------------------------
+@njit(cache=True)
+def min_time_to_collision(state, model):
+    """Smallest TTC (s) over the cars in sensor range: distance from a car's front bumper to the line x = x_ego
+    over its closing speed relative to the ego; inf when no car approaches (``policies.time_to_collision``)."""
+    n = (state.shape[0] - HEADER) // CAR_FIELDS
+    ego_x, _, theta = path_pose(_path(model), state[EGO_S])
+    ego_vx = state[EGO_V] * math.sin(theta)
+    best = np.inf
+    for i in range(n):
+        base = HEADER + CAR_FIELDS * i
+        x, vx, y = state[base], state[base + 1], state[base + 3]
+        if math.hypot(x, y) > model[SENSOR_RANGE]:
+            continue
+        dx = x - ego_x
+        closing = -(vx - ego_vx) if dx > 0.0 else vx - ego_vx
+        if closing <= 0.0:
+            continue
+        ttc = max(abs(dx) - model[CAR_HALF_LENGTH], 0.0) / closing
+        if ttc < best:
+            best = ttc
+    return best
+
+
+@njit(cache=True)
+def nearest_action(acceleration, model):
+    """Index of the action nearest to ``acceleration`` (the lower one on a tie)."""
+    best, best_gap = 0, np.inf
+    for k in range(4):
+        gap = abs(model[ACCELERATION_VALUES + k] - acceleration)
+        if gap < best_gap:
+            best, best_gap = k, gap
+    return best
+
+
+@njit(cache=True)
+def idm_acceleration(v, policy):
+    return policy[IDM_MAX_ACCELERATION] * (1.0 - (v / policy[IDM_DESIRED_SPEED]) ** policy[IDM_DELTA])
+
+
+@njit(cache=True)
+def ttc_action(state, model, policy):
+    """Action index of the memoryless TTC rule (``policies.TTCRolloutPolicy``)."""
+    moving = state[EGO_V] > 0.0 or state[EGO_S] > policy[STOP_LINE_S] + 1e-9
+    if moving or min_time_to_collision(state, model) > policy[TTC_THRESHOLD]:
+        return nearest_action(idm_acceleration(state[EGO_V], policy), model)
+    return nearest_action(0.0, model)
+
+
+@njit(cache=True)
+def ttc_rollout(state, depth, noise, model, policy):
+    """Discounted return of the TTC rule from ``state`` for at most ``depth`` steps or until terminal;
+    ``noise`` (depth, n, TRANSITION_NOISE) holds each step's standard normals."""
+    total, weight = 0.0, 1.0
+    for t in range(depth):
+        if state[STATUS] != RUNNING:
+            break
+        state, reward = transition(state, ttc_action(state, model, policy), noise[t], model)
+        total += weight * reward
+        weight *= model[DISCOUNT]
+    return total
+
+
+# --- belief sampling ---------------------------------------------------------------------------------------------
+@njit(cache=True)
+def sample_state(header, means, factors, cumulative, noise):
+    """A state vector: ``header`` (HEADER,), then per track a mode drawn by comparing Phi(noise[i, 6]) with the
+    cumulative mode probabilities (n, M) and the physical state means[i, mode] + factors[i, mode] @ noise[i, :6]
+    (shapes (n, M, 6) and (n, M, 6, 6))."""
+    n, M = cumulative.shape
+    out = np.empty(HEADER + CAR_FIELDS * n)
+    out[:HEADER] = header
+    for i in range(n):
+        u = 0.5 * math.erfc(-noise[i, NOISE_MODE] / math.sqrt(2.0))
+        mode = M - 1
+        for m in range(M - 1):
+            if u < cumulative[i, m]:
+                mode = m
+                break
+        base = HEADER + CAR_FIELDS * i
+        for r in range(6):
+            total = means[i, mode, r]
+            for c in range(6):
+                total += factors[i, mode, r, c] * noise[i, c]
+            out[base + r] = total
+        out[base + MODE] = mode
+    return out

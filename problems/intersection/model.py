@@ -1,0 +1,266 @@
+"""The T-junction POMDP of Bouton, Cosgun and Kochenderfer (2017): the planner's generative model.
+
+- State (:class:`~.state.TJunctionState`): the ego's exact (s, v, a) along its path plus, per other car, the
+  6-D IMM state [x, vx, ax, y, vy, ay] and its behaviour mode (CV or CA).
+- Actions: ``reward.ACCELERATIONS`` (m/s^2), applied for ``dt`` = 0.25 s.
+- Transition: the ego moves along ``geometry.ego_path(turn)``; each car switches mode by ``switching`` and moves
+  under its mode's linear-Gaussian dynamics (``dynamics.MotionModel``).
+- Observation (:class:`~.observation.Observation`): the ego exactly; per car within ``sensor_range`` its centre
+  with noise ``sigma_position``, its exact heading atan2(vx, vy) and its speed with noise ``sigma_speed``.
+- Reward: ``reward.Reward`` (paper Table I). Terminal on collision (the footprints, 5 x 1.8 m, inflated by
+  ``collision_margin``, overlap) or crossing (the ego's front reaches the end of its path).
+
+Choices the paper leaves open (fitted values come from ``benchmarks/fit_motion_model.py`` on SUMO traffic):
+
+- ``discount`` 0.95: a horizon of 1 / (1 - 0.95) = 20 steps = 5 s, about the time to clear the junction from
+  rest; over the 15-step search depth the weight falls to 0.46, so a predicted collision dominates anywhere in the
+  horizon while near ones, which the model predicts best, weigh the most.
+- ``collision_margin`` 0.5 m (0.25 m added on every side): a buffer for the prediction error and for contact
+  between two 0.25 s time steps.
+- ``initial_state()`` (so the POMDP runs on its own): ``n_cars`` cars alternating between the eastbound (even
+  index) and westbound (odd) lanes, uniformly within ``spawn_range`` m of the junction along x, at speeds uniform
+  in ``speed_range``; modes from ``initial_mode_probabilities`` (default: the switching chain's stationary
+  distribution), CA cars with acceleration N(0, ``initial_acceleration_std``^2).
+
+The step runs as a compiled kernel (``kernels.py``) when numba is installed, else as the numpy reference
+(``reference.py``); both give the same numbers from the same Generator.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import attrs
+import numpy as np
+
+from pomdpkit import POMDP, Distribution, Step
+
+from . import reference
+from .dynamics import MotionModel, SensorModel, car_imm
+from .geometry import Path, TJunctionGeometry
+from .observation import EgoState, Observation
+from .reward import ACCELERATIONS, Reward
+from .state import (
+    CAR_FIELDS,
+    COLLIDED,
+    CROSSED,
+    HEADER,
+    RUNNING,
+    STATUS,
+    STEP_NOISE,
+    TJunctionState,
+)
+
+_ACTION_INDEX = {a: i for i, a in enumerate(ACCELERATIONS)}
+
+
+def _load_kernels():
+    try:
+        from . import kernels
+    except ImportError:  # numba is optional: fall back on the numpy reference
+        return None
+    return kernels
+
+
+def _probabilities_or_none(value):
+    if value is None:
+        return None
+    p = np.asarray(value, dtype=float)
+    if p.shape != (2,) or np.any(p < 0) or not math.isclose(p.sum(), 1.0, abs_tol=1e-9):
+        raise ValueError(f"initial_mode_probabilities must be (Pr(CV), Pr(CA)) summing to 1, got {value!r}")
+    return tuple(float(x) for x in p)
+
+
+def _speed_range(value) -> tuple[float, float]:
+    low, high = (float(x) for x in value)
+    if not 0.0 <= low <= high:
+        raise ValueError(f"speed_range must be (low, high) with 0 <= low <= high (m/s), got {value!r}")
+    return low, high
+
+
+def _turn(instance, attribute, value):
+    if value not in ("left", "right"):
+        raise ValueError(f"turn must be 'left' or 'right', got {value!r}")
+
+
+@attrs.frozen(eq=False)
+class TJunction(POMDP):
+    """The T-junction crossing problem; every field is a configuration value (units m, s, m/s, m/s^2)."""
+
+    turn: str = attrs.field(default="left", validator=_turn)
+    sigma_cv: Any = attrs.field(default=MotionModel().sigma_cv)  # sqrt spectral density, one value or (x, y)
+    sigma_ca: Any = attrs.field(default=MotionModel().sigma_ca)  # sqrt spectral density, one value or (x, y)
+    switching: Any = attrs.field(default=MotionModel().switching.tolist())  # p[i, j], modes (CV, CA)
+    discount: float = attrs.field(default=0.95, validator=[attrs.validators.gt(0), attrs.validators.le(1)])
+    sigma_position: float = attrs.field(default=0.1)
+    sigma_speed: float = attrs.field(default=0.1)
+    sigma_cross: float = attrs.field(default=0.01)
+    sensor_range: float = attrs.field(default=100.0)
+    collision_margin: float = attrs.field(default=0.5, validator=attrs.validators.ge(0))
+    max_speed: float = attrs.field(default=13.88, validator=attrs.validators.gt(0))
+    dt: float = attrs.field(default=0.25, validator=attrs.validators.gt(0))
+    n_cars: int = attrs.field(default=4, validator=[attrs.validators.instance_of(int), attrs.validators.ge(0)])
+    spawn_range: float = attrs.field(default=80.0, validator=attrs.validators.gt(0))
+    speed_range: tuple = attrs.field(default=(8.0, 13.88), converter=_speed_range)
+    initial_mode_probabilities: Any = attrs.field(default=None, converter=_probabilities_or_none)
+    initial_acceleration_std: float = attrs.field(default=1.0, validator=attrs.validators.ge(0))
+    reward_model: Reward = attrs.field(factory=Reward)
+    geometry: TJunctionGeometry = attrs.field(factory=TJunctionGeometry)
+    use_kernels: bool = attrs.field(default=True)  # False: always the numpy reference (for tests and debugging)
+
+    motion: MotionModel = attrs.field(init=False)
+    sensor: SensorModel = attrs.field(init=False)
+    path: Path = attrs.field(init=False, repr=False)  # the ego's path; arc length 0 is 10 m before the stop line
+    motion_arrays: tuple = attrs.field(init=False, repr=False)  # F (2, 6, 6), S (2, 6, 6), switch thresholds (2,)
+    _kernels: Any = attrs.field(init=False, repr=False)
+    _model_vector: Any = attrs.field(init=False, repr=False)
+
+    def __attrs_post_init__(self):
+        set_ = object.__setattr__
+        set_(self, "motion", MotionModel(self.dt, self.sigma_cv, self.sigma_ca, self.switching))
+        set_(self, "sensor", SensorModel(self.sigma_position, self.sigma_speed, self.sigma_cross, self.sensor_range))
+        if self.spawn_range + self.geometry.car_length > self.geometry.main_half_length:
+            raise ValueError(f"spawn_range ({self.spawn_range} m) must keep the cars on the main road "
+                             f"(|x| <= {self.geometry.main_half_length} m)")
+        set_(self, "path", self.geometry.ego_path(self.turn))
+        F, _ = self.motion.matrices()
+        set_(self, "motion_arrays", (F, self.motion.noise_factors(), self.motion.switch_thresholds()))
+        kernels = _load_kernels() if self.use_kernels else None
+        set_(self, "_kernels", kernels)
+        set_(self, "_model_vector", kernels.pack_model(self) if kernels is not None else None)
+
+    @property
+    def stop_line_s(self) -> float:
+        return self.geometry.stop_line_s()
+
+    def imm(self):
+        """The IMM tracker of one car under this model's motion and sensor (``pomdpkit.imm.IMM``)."""
+        return car_imm(self.motion, self.sensor)
+
+    # --- the POMDP --------------------------------------------------------------------------------------
+    def actions(self, state: Any = None) -> tuple[float, ...]:
+        return ACCELERATIONS
+
+    def initial_state(self) -> InitialScene:
+        return InitialScene(self)
+
+    def is_terminal(self, state: TJunctionState) -> bool:
+        return state.vector[STATUS] != RUNNING
+
+    def reward(self, state: TJunctionState, action: float, next_state: TJunctionState) -> float:
+        """The reward of a step that led to ``next_state`` (it records whether that step collided or crossed)."""
+        if state.vector[STATUS] != RUNNING:
+            return 0.0
+        status = next_state.vector[STATUS]
+        return self.reward_model(float(action), status == COLLIDED, status == CROSSED)
+
+    def step(self, state: TJunctionState, action: float, rng: np.random.Generator) -> Step:
+        """Sample (next state, observation, reward). A terminal state is absorbing with reward 0."""
+        try:
+            index = _ACTION_INDEX[action]
+        except (KeyError, TypeError):
+            raise ValueError(f"action must be one of {ACCELERATIONS} (m/s^2), got {action!r}") from None
+        vector = state.vector
+        if vector[STATUS] != RUNNING:
+            return Step(state, self.noiseless_observation(state), 0.0)
+        n = (vector.shape[0] - HEADER) // CAR_FIELDS
+        noise = rng.standard_normal((n, STEP_NOISE))
+        if self._kernels is not None:
+            nxt, rows, reward = self._kernels.step(vector, index, noise, self._model_vector)
+            ids = state.ids if rows.shape[0] == n else self._ids_in_range(nxt, state.ids)
+        else:
+            nxt, rows, in_range, reward = reference.reference_step(self, vector, ACCELERATIONS[index], noise)
+            rows = rows[in_range]
+            ids = tuple(i for i, keep in zip(state.ids, in_range, strict=True) if keep)
+        s, v, a, time = nxt[:4].tolist()
+        return Step(TJunctionState(nxt, state.ids), _fast_observation(_fast_ego(s, v, a), ids, rows, time), reward)
+
+    def _ids_in_range(self, vector: np.ndarray, ids: tuple) -> tuple:
+        cars = vector[HEADER:].reshape(-1, CAR_FIELDS)
+        in_range = np.hypot(cars[:, 0], cars[:, 3]) <= self.sensor.sensor_range
+        return tuple(i for i, keep in zip(ids, in_range.tolist(), strict=True) if keep)
+
+    def noiseless_observation(self, state: TJunctionState) -> Observation:
+        """What a perfect sensor would report in ``state`` (cars within sensor range)."""
+        rows, in_range = reference.measure(state.cars, self.sensor, np.zeros((state.n_cars, 3)))
+        ids = tuple(i for i, keep in zip(state.ids, in_range, strict=True) if keep)
+        return Observation(state.ego, ids, rows[in_range], state.time)
+
+    def default_updater(self):
+        """The IMM belief updater (``belief.TJunctionUpdater``): exact ego plus one IMM track per observed car."""
+        from .belief import TJunctionUpdater
+
+        return TJunctionUpdater(self)
+
+
+def _fast_ego(s: float, v: float, a: float) -> EgoState:
+    """An EgoState from three floats, skipping the converters (they are floats already): the hot path."""
+    ego = object.__new__(EgoState)
+    object.__setattr__(ego, "s", s)
+    object.__setattr__(ego, "v", v)
+    object.__setattr__(ego, "a", a)
+    return ego
+
+
+def _fast_observation(ego: EgoState, ids: tuple, rows: np.ndarray, time: float) -> Observation:
+    """An Observation from values already of the right types (a tuple, a float (n, 4) array): the hot path."""
+    observation = object.__new__(Observation)
+    object.__setattr__(observation, "ego", ego)
+    object.__setattr__(observation, "ids", ids)
+    object.__setattr__(observation, "cars", rows)
+    object.__setattr__(observation, "time", time)
+    return observation
+
+
+@attrs.frozen(eq=False)
+class InitialScene(Distribution):
+    """The standalone start distribution (see the module docstring): the ego at rest on the stop line and
+    ``problem.n_cars`` cars on the main road."""
+
+    problem: TJunction
+
+    @property
+    def mode_probabilities(self) -> np.ndarray:
+        p = self.problem.initial_mode_probabilities
+        return np.array(p) if p is not None else self.problem.motion.stationary_mode_probabilities()
+
+    def lanes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lane centre y (n,) and direction of travel (+1 east, -1 west) (n,) of each car."""
+        g, n = self.problem.geometry, self.problem.n_cars
+        east = np.arange(n) % 2 == 0
+        return np.where(east, g.eastbound_y, g.westbound_y), np.where(east, 1.0, -1.0)
+
+    def sample(self, rng: np.random.Generator) -> TJunctionState:
+        p, n = self.problem, self.problem.n_cars
+        y, direction = self.lanes()
+        x = rng.uniform(-p.spawn_range, p.spawn_range, n)
+        speed = rng.uniform(*p.speed_range, n)
+        modes = (rng.random(n) >= self.mode_probabilities[0]).astype(int)
+        ax = np.where(modes == 1, rng.normal(0.0, 1.0, n) * p.initial_acceleration_std, 0.0)
+        cars = np.column_stack([x, direction * speed, ax, y, np.zeros(n), np.zeros(n)])
+        ego = EgoState(p.stop_line_s, 0.0, 0.0)
+        return TJunctionState.build(ego, cars, modes)
+
+    def track_moments(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per car and mode the mean (n, 2, 6) and covariance (n, 2, 6, 6) of its physical state: the IMM prior.
+
+        Position and speed are uniform, so these are moment matches; the lane (y, vy = 0) is exact and so is
+        CV's zero acceleration."""
+        p, n = self.problem, self.problem.n_cars
+        y, direction = self.lanes()
+        low, high = p.speed_range
+        mean = np.zeros((n, 2, 6))
+        mean[:, :, 1] = (direction * (low + high) / 2)[:, None]
+        mean[:, :, 3] = y[:, None]
+        cov = np.zeros((n, 2, 6, 6))
+        cov[:, :, 0, 0] = (2 * p.spawn_range) ** 2 / 12
+        cov[:, :, 1, 1] = (high - low) ** 2 / 12
+        cov[:, 1, 2, 2] = p.initial_acceleration_std**2
+        return mean, cov
+
+    def mean(self) -> np.ndarray:
+        return self.track_moments()[0][:, 0]
+
+
+__all__ = ["TJunction", "InitialScene", "TJunctionState", "RUNNING", "COLLIDED", "CROSSED"]

@@ -1,0 +1,181 @@
+"""Policies for the T-junction: the paper's TTC baseline (with an IDM crossing phase), random, and the planner.
+
+The TTC rule (paper, Sec. IV-C): for each car, TTC = d / V where d is the distance from its front bumper to the
+line x = x_ego (through the ego along the y axis) and V its closing speed relative to the ego; a car that does not
+approach has TTC = inf. While the minimum TTC exceeds ``threshold`` (4.5 s, the paper's) at ``consecutive_checks``
+consecutive decisions, the ego waits on the stop line (it holds, braking hard if it is moving); then it crosses
+and keeps crossing, with the IDM's free-road acceleration quantized to the nearest action.
+
+IDM (Treiber, Hennecke and Helbing 2000) with no leader: a = a_max (1 - (v / v0)^delta), with a_max = 2 m/s^2
+(the largest action, so the quantized IDM uses it), v0 = 13.88 m/s (the speed limit) and delta = 4 (the usual
+exponent). Quantized, that is "accelerate at 2 m/s^2 until 0.84 v0 = 11.7 m/s, then hold the speed". The ego
+follows no leader: after its turn the exit lane ahead is clear in this scenario (cars ahead recede).
+
+Three forms of the rule:
+
+- :class:`TTCPolicy`: on beliefs (a ``pomdpkit.Policy``), the TTC from each track's mean, with memory of the
+  consecutive checks and of having started to cross; the SUMO baseline.
+- :class:`TTCRolloutPolicy`: on states, ``action(state, rng)``, memoryless: it crosses once the ego has moved or
+  when the TTC exceeds the threshold at this one check. A rollout policy for any solver.
+- :class:`TTCRolloutEstimator`: the same rule as a compiled leaf estimator ``estimate(state, depth, rng)``
+  returning the discounted return of a TTC rollout; the planner's default (``paper_planner``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import attrs
+import numpy as np
+
+import pomdpkit
+from pomdpkit import Policy, RandomPolicy
+
+from .reward import ACCELERATIONS
+from .state import CAR_FIELDS, EGO_S, EGO_V, HEADER, RUNNING, STATUS, TRANSITION_NOISE
+
+
+@attrs.frozen
+class IDMParameters:
+    """The IDM of the crossing phase, free road: a = max_acceleration (1 - (v / desired_speed) ** delta)."""
+
+    max_acceleration: float = attrs.field(default=2.0, validator=attrs.validators.gt(0))  # a_max, m/s^2
+    desired_speed: float = attrs.field(default=13.88, validator=attrs.validators.gt(0))  # v0, m/s
+    delta: float = attrs.field(default=4.0, validator=attrs.validators.gt(0))
+
+    def acceleration(self, v: float) -> float:
+        return self.max_acceleration * (1.0 - (v / self.desired_speed) ** self.delta)
+
+
+def nearest_action(acceleration: float) -> float:
+    """The action in ACCELERATIONS nearest to ``acceleration`` (the lower one on a tie)."""
+    return min(ACCELERATIONS, key=lambda a: (abs(a - acceleration), a))
+
+
+def time_to_collision(ego_x: float, ego_vx: float, cars_x: np.ndarray, cars_vx: np.ndarray,
+                      car_length: float) -> np.ndarray:
+    """TTC (s) of each car (n,): distance from its front bumper to the line x = ego_x over its closing speed;
+    inf for a car that does not approach. Positions are car centres (m), velocities along x (m/s)."""
+    dx = np.asarray(cars_x, dtype=float) - ego_x
+    closing = np.where(dx > 0.0, -(np.asarray(cars_vx, dtype=float) - ego_vx), cars_vx - ego_vx)
+    distance = np.maximum(np.abs(dx) - car_length / 2, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(closing > 0.0, distance / closing, np.inf)
+
+
+def _ego_line(problem, s: float, v: float) -> tuple[float, float]:
+    """x of the ego's front bumper and its velocity along x."""
+    x, _, theta = problem.path.pose(s)
+    return float(x), v * math.sin(float(theta))
+
+
+def _hold(v: float) -> float:
+    return ACCELERATIONS[0] if v > 0.0 else 0.0
+
+
+class TTCRolloutPolicy:
+    """The memoryless TTC rule on planner states: ``action(state, rng) -> acceleration`` (m/s^2)."""
+
+    def __init__(self, problem, threshold: float = 4.5, idm: IDMParameters | None = None):
+        self.problem = problem
+        self.threshold = float(threshold)
+        self.idm = idm or IDMParameters()
+
+    def min_ttc(self, state) -> float:
+        cars = state.cars
+        in_range = np.hypot(cars[:, 0], cars[:, 3]) <= self.problem.sensor.sensor_range
+        ego_x, ego_vx = _ego_line(self.problem, state.vector[EGO_S], state.vector[EGO_V])
+        ttc = time_to_collision(ego_x, ego_vx, cars[in_range, 0], cars[in_range, 1], self.problem.geometry.car_length)
+        return float(ttc.min()) if ttc.size else math.inf
+
+    def action(self, state, rng: np.random.Generator | None = None) -> float:
+        s, v = state.vector[EGO_S], state.vector[EGO_V]
+        moving = v > 0.0 or s > self.problem.stop_line_s + 1e-9
+        if moving or self.min_ttc(state) > self.threshold:
+            return nearest_action(self.idm.acceleration(v))
+        return _hold(v)
+
+
+class TTCRolloutEstimator:
+    """Leaf value of a TTC rollout, compiled: ``estimate(state, depth_remaining, rng)`` is the discounted return
+    of :class:`TTCRolloutPolicy` from ``state`` for ``depth_remaining`` steps (or until terminal)."""
+
+    def __init__(self, problem, threshold: float = 4.5, idm: IDMParameters | None = None):
+        from . import kernels  # needs numba; TTCRolloutPolicy is the pure-Python equivalent
+
+        self.problem = problem
+        self.threshold = float(threshold)
+        self.idm = idm or IDMParameters()
+        self._rollout = kernels.ttc_rollout
+        self._model = kernels.pack_model(problem)
+        self._policy = kernels.pack_policy(self.threshold, problem.stop_line_s, self.idm.max_acceleration,
+                                           self.idm.desired_speed, self.idm.delta)
+
+    def __call__(self, state, depth_remaining: int, rng: np.random.Generator) -> float:
+        vector = state.vector
+        if depth_remaining <= 0 or vector[STATUS] != RUNNING:
+            return 0.0
+        n = (vector.shape[0] - HEADER) // CAR_FIELDS
+        noise = rng.standard_normal((depth_remaining, n, TRANSITION_NOISE))
+        return self._rollout(vector, depth_remaining, noise, self._model, self._policy)
+
+
+class TTCPolicy(Policy):
+    """The paper's TTC baseline on beliefs; ``action_info`` reports ``{"ttc": min TTC (s), "crossing": bool}``."""
+
+    def __init__(self, problem, threshold: float = 4.5, consecutive_checks: int = 2, idm: IDMParameters | None = None):
+        if consecutive_checks < 1:
+            raise ValueError(f"consecutive_checks must be >= 1, got {consecutive_checks}")
+        self.problem = problem
+        self.threshold = float(threshold)
+        self.consecutive_checks = int(consecutive_checks)
+        self.idm = idm or IDMParameters()
+        self.updater = problem.default_updater()
+        self.reset()
+
+    def reset(self) -> None:
+        self._passed = 0
+        self.crossing = False
+
+    def min_ttc(self, belief) -> float:
+        """Minimum TTC (s) over the tracked cars, from each track's combined mean."""
+        if belief.n_cars == 0:
+            return math.inf
+        mean = belief.mean()
+        ego_x, ego_vx = _ego_line(self.problem, belief.ego.s, belief.ego.v)
+        return float(time_to_collision(ego_x, ego_vx, mean[:, 0], mean[:, 1], self.problem.geometry.car_length).min())
+
+    def action_info(self, belief) -> tuple[float, dict]:
+        ttc = self.min_ttc(belief)
+        s, v = belief.ego.s, belief.ego.v
+        if not self.crossing:
+            self._passed = self._passed + 1 if ttc > self.threshold else 0
+            moving = v > 0.0 or s > self.problem.stop_line_s + 1e-9
+            self.crossing = moving or self._passed >= self.consecutive_checks
+        action = nearest_action(self.idm.acceleration(v)) if self.crossing else _hold(v)
+        return action, {"ttc": ttc, "crossing": self.crossing}
+
+
+class RandomRolloutPolicy:
+    """Uniformly random accelerations on states: ``action(state, rng)``."""
+
+    def action(self, state, rng: np.random.Generator) -> float:
+        return ACCELERATIONS[int(rng.integers(len(ACCELERATIONS)))]
+
+
+class RandomTJunctionPolicy(RandomPolicy):
+    """Uniformly random accelerations on beliefs, with the problem's IMM updater (so it runs in the SUMO world,
+    which has no planning model of its own)."""
+
+    def __init__(self, problem, rng: np.random.Generator | int | None = None):
+        super().__init__(problem, rng)
+        self.updater = problem.default_updater()
+
+
+def paper_planner(problem, seed: int | None = None, **overrides: Any):
+    """POMCP-DPW with the paper's parameters (Table II) and the compiled TTC rollout; keywords override any."""
+    params = dict(depth=15, exploration_constant=20.0, tree_queries=2000, rollout=TTCRolloutEstimator(problem),
+                  k_observation=4.0, alpha_observation=0.2, seed=seed)
+    params.update(overrides)
+    return pomdpkit.make_solver("pomcp-dpw", **params).solve(problem)
