@@ -11,8 +11,8 @@ custom shape, so every lane ends exactly on the box's border. The ego's two turn
 ``shape`` is the arc of ``geometry.ego_path(turn)``: SUMO's internal lane and the planner's path are the same
 polyline, hence SUMO's odometer (``getDistance``) measures the planner's arc length.
 
-Nothing here imports SUMO: the XML is plain text and ``netconvert`` runs as a subprocess. The generated
-network is cached per geometry in one temporary directory per process.
+The XML is plain text; ``netconvert`` (found by sumolib, imported only then) runs as a subprocess. The
+generated network is cached per geometry in one temporary directory per process.
 """
 
 from __future__ import annotations
