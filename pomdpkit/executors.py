@@ -15,6 +15,7 @@ import atexit
 import multiprocessing
 import os
 import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -89,7 +90,8 @@ def make_executor(workers: int | None = None, scheduler: str | None = None,
     if scheduler is None:
         if workers == 0:
             return SerialExecutor()
-        return ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=worker_context())
+        return ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, mp_context=worker_context(),
+                                   initializer=exit_with_parent, initargs=(os.getpid(),))
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError as error:
@@ -109,6 +111,34 @@ def make_executor(workers: int | None = None, scheduler: str | None = None,
             f"tcp://host:8786), or use --scheduler {LOCAL_CLUSTER} for a cluster on this machine"
         ) from None
     return DaskExecutor(client)
+
+
+def exit_with_parent(parent_pid: int, interval: float = 1.0) -> None:
+    """In a worker process: exit as soon as the process ``parent_pid`` is gone (checked every ``interval`` s).
+
+    A pool's workers otherwise outlive a parent killed with ``kill -9`` and go on with their episodes, whose
+    results nobody will read. (Their OS parent is the forkserver, so ``getppid`` cannot tell.)
+    """
+
+    def watch() -> None:
+        while process_alive(parent_pid):
+            time.sleep(interval)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie (a killed process its parent has not reaped yet)."""
+    try:
+        os.kill(pid, 0)
+    except (ProcessLookupError, PermissionError):  # PermissionError: the pid now belongs to another user
+        return False
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):  # no /proc (macOS): the signal check is all we have
+        return True
 
 
 class TaskError(RuntimeError):

@@ -1,5 +1,8 @@
 """Executors: the same records in this process, on 1 or 2 worker processes and on a local Dask cluster."""
 
+import signal
+import subprocess
+import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -111,3 +114,36 @@ def test_a_process_resource_is_reused_until_its_key_changes():
             assert resource.key == key
     assert [r.key for r in Resource.built] == ["a", "b", "a"]
     assert [r.closed for r in Resource.built] == [True, True, False]
+
+
+ORPHAN_SCRIPT = """
+import os, sys, time
+from pomdpkit.executors import make_executor
+
+def sleeper(path):
+    with open(path, "w") as f:
+        f.write(str(os.getpid()))
+    time.sleep(60)
+
+if __name__ == "__main__":
+    with make_executor(1) as pool:
+        pool.submit(sleeper, sys.argv[1]).result()
+"""
+
+
+def test_workers_exit_when_their_parent_is_killed(tmp_path):
+    from pomdpkit.executors import process_alive
+
+    pid_file, script = tmp_path / "worker.pid", tmp_path / "orphan.py"
+    script.write_text(ORPHAN_SCRIPT)
+    parent = subprocess.Popen([sys.executable, str(script), str(pid_file)])
+    deadline = time.monotonic() + 30
+    while not (pid_file.exists() and pid_file.read_text()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    worker = int(pid_file.read_text())
+    assert process_alive(worker)
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    while process_alive(worker) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not process_alive(worker), "the worker outlived its killed parent"

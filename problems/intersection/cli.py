@@ -146,6 +146,8 @@ def _format_step(t: int, observation: Any, action: float, reward: float, info: d
     ego = observation.ego
     line = (f"{t:4d}  t={observation.time:6.2f} s  a={action:+.0f}  s={ego.s:6.2f} m  v={ego.v:5.2f} m/s  "
             f"cars={len(observation.ids):2d}  r={reward:8.2f}")
+    if "ttc" in info:
+        line += f"  min TTC={info['ttc']:6.2f} s"
     if "queries" in info:
         line += f"  queries={info['queries']}"
     if "search_time" in info:

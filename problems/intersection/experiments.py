@@ -136,13 +136,13 @@ def make_problem(params: Mapping[str, Any], problem_overrides: Mapping[str, Any]
 
     config = dict(problem_overrides)
     if "action_cost" in params:
-        config["reward"] = Reward(action_costs=action_costs(params["action_cost"]))
+        config["reward_model"] = Reward(action_costs=action_costs(params["action_cost"]))
     return TJunction(turn=params["turn"], **config)
 
 
 def make_policy(params: Mapping[str, Any], problem: Any, planner_overrides: Mapping[str, Any], seed: int):
     """The cell's policy on ``problem``: POMCP-DPW (``paper_planner``), TTC (the cell's threshold) or random."""
-    from . import TTCPolicy, paper_planner
+    from . import RandomTJunctionPolicy, TTCPolicy, paper_planner
 
     policy = params["policy"]
     if policy == "pomcp":
@@ -150,7 +150,7 @@ def make_policy(params: Mapping[str, Any], problem: Any, planner_overrides: Mapp
     if policy == "ttc":
         return TTCPolicy(problem, threshold=params["threshold"])
     if policy == "random":
-        return pomdpkit.RandomPolicy(problem, seed)
+        return RandomTJunctionPolicy(problem, seed)
     raise ValueError(f"unknown policy {policy!r}; choose one of {POLICIES}")
 
 

@@ -36,7 +36,7 @@ def belief_frames(beliefs: Sequence[Any]) -> list[dict]:
     beliefs of a History (the export's optional ``beliefs``)."""
     frames = []
     for belief in beliefs:
-        means, modes = belief.track_means(), belief.mode_probabilities()
+        means, modes = belief.mean(), belief.mode_probabilities
         frames.append({str(i): {"mean": means[k], "modes": modes[k]} for k, i in enumerate(belief.ids)})
     return frames
 
@@ -117,8 +117,9 @@ def render_episode(data: Mapping[str, Any], path: str | Path, every: int = 1) ->
         from matplotlib.animation import FuncAnimation, PillowWriter
     except ImportError:
         return _render_strip(data, path.with_suffix(".png"), frames)
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = plt.subplots(figsize=(8, 3.9))
     _draw_roads(ax, data)
+    fig.tight_layout()
     drawn: list = []
 
     def update(frame: int) -> list:

@@ -158,6 +158,8 @@ def _policy_table(records: Sequence[Mapping], turn: str, metrics: Sequence[str])
     from . import paper
 
     summary = summarize([r for r in records if r["turn"] == turn], ("policy",), metrics)
+    order = list(POLICY_NAMES)
+    summary = dict(sorted(summary.items(), key=lambda kv: order.index(kv[0][0]) if kv[0][0] in order else len(order)))
     published = {(p,): values for p, values in paper.TABLES[turn].items()}
     return comparison_table(summary, ("policy",), metrics, published, POLICY_NAMES)
 
@@ -211,7 +213,8 @@ def report_markdown(experiment, records: Sequence[Mapping]) -> str:
     name, metrics = experiment.name, experiment.metrics
     if name == "tables":
         for table, turn in (("Table II", "right"), ("Table III", "left")):
-            lines.append(_section(f"{table}: {turn} turn, density 0.2", _policy_table(records, turn, metrics)))
+            if any(r["turn"] == turn for r in records):
+                lines.append(_section(f"{table}: {turn} turn, density 0.2", _policy_table(records, turn, metrics)))
     elif name == "threshold":
         curves = {(): paper.THRESHOLD_SWEEP}
         lines.append(_section("Fig. 5: TTC policy by threshold (s), right turn, density 0.2",
