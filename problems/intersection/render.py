@@ -1,4 +1,4 @@
-"""Render an exported episode (``export.py`` format) as an animated GIF, or a PNG strip without pillow.
+"""Render an exported episode (``export.py`` format) as an animated GIF (a PNG strip if no GIF writer).
 
 Each frame shows the roads and the ego's path, the other cars (true footprints, grey), the ego (red), the
 belief (one cross per tracked car at its IMM mean position, labelled with the CA mode probability) and the
@@ -112,10 +112,9 @@ def render_episode(data: Mapping[str, Any], path: str | Path, every: int = 1) ->
     frames = list(range(0, len(data["time"]), max(1, every)))
     if frames[-1] != len(data["time"]) - 1:
         frames.append(len(data["time"]) - 1)
-    try:
-        import PIL  # noqa: F401 - PillowWriter needs it
-        from matplotlib.animation import FuncAnimation, PillowWriter
-    except ImportError:
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    if not PillowWriter.isAvailable():  # pillow missing (matplotlib installed without it)
         return _render_strip(data, path.with_suffix(".png"), frames)
     fig, ax = plt.subplots(figsize=(8, 3.9))
     _draw_roads(ax, data)

@@ -1,0 +1,95 @@
+"""Experiments in the real SUMO world: reproducible on any workers, resumable after kill -9, one episode printed,
+exported and rendered, and the prediction-error study."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from pomdpkit.executors import SerialExecutor, make_executor
+from pomdpkit.problems.intersection import TJunction
+from pomdpkit.problems.intersection.cli import episode_command
+from pomdpkit.problems.intersection.experiments import EXPERIMENTS, make_env, run_experiment, select_cells
+from pomdpkit.problems.intersection.export import load_episode
+from pomdpkit.problems.intersection.fidelity import prediction_errors
+from pomdpkit.problems.intersection.render import render_episode
+from pomdpkit.results import read_records, sorted_records
+
+pytest.importorskip("libsumo")
+pytestmark = pytest.mark.sumo
+
+TTC_TABLES = select_cells(EXPERIMENTS["tables"], {"policy": "ttc"})  # TTC, both turns: fast real episodes
+
+
+def test_ttc_records_are_identical_in_this_process_and_on_two_workers(tmp_path):
+    serial = run_experiment(TTC_TABLES, 3, tmp_path / "serial", SerialExecutor(), progress=False)
+    with make_executor(2) as pool:
+        parallel = run_experiment(TTC_TABLES, 3, tmp_path / "pool", pool, progress=False)
+    assert sorted_records(serial) == sorted_records(parallel)
+    assert all(r["success"] or r["collision"] or r["timeout"] for r in serial)
+    assert len({r["time_to_cross"] for r in serial}) > 1  # different traffic in different episodes
+
+
+KILLED_RUN = """
+import sys
+from pomdpkit.problems.intersection.cli import experiment_command
+sys.exit(experiment_command(sys.argv[1:]))
+"""
+
+
+def test_a_killed_experiment_resumes_without_losing_or_repeating_episodes(tmp_path):
+    out = tmp_path / "killed"
+    argv = ["tables", "--only", "policy=ttc", "--episodes", "12", "--workers", "1", "--out", str(out),
+            "--no-progress"]
+    process = subprocess.Popen([sys.executable, "-c", KILLED_RUN, *argv], stdout=subprocess.DEVNULL)
+    path = out / "tables.jsonl"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and (not path.exists() or path.read_bytes().count(b"\n") < 4):
+        time.sleep(0.01)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    survived = len(read_records(path))
+    assert 4 <= survived < 24, "kill the run mid-way"
+    resumed = run_experiment(TTC_TABLES, 12, out, SerialExecutor(), progress=False, notify=lambda note: None)
+    fresh = run_experiment(TTC_TABLES, 12, tmp_path / "fresh", SerialExecutor(), progress=False)
+    assert len(resumed) == 24 and sorted_records(resumed) == sorted_records(fresh)
+    assert sorted_records(read_records(path)) == sorted_records(fresh)
+
+
+def test_one_episode_is_printed_exported_and_rendered(tmp_path, capsys, monkeypatch):
+    export, gif = tmp_path / "episode.json", tmp_path / "episode.gif"
+    code = episode_command(["--policy", "ttc", "--turn", "right", "--seed", "1", "--export", str(export),
+                            "--gif", str(gif)])
+    assert code == 0
+    out = capsys.readouterr().out.splitlines()
+    steps = [line for line in out if line.lstrip()[:1].isdigit()]
+    data = load_episode(export)
+    assert len(steps) == len(data["actions"]) == len(data["time"]) - 1
+    assert "min TTC=" in steps[0] and out[-3].startswith("outcome: collision=")
+    assert len(data["beliefs"]) == len(data["time"])
+    tracked = [track for frame in data["beliefs"] for track in frame.values()]
+    assert tracked and all(len(t["mean"]) == 6 and abs(sum(t["modes"]) - 1) < 1e-3 for t in tracked)
+    from PIL import Image
+
+    with Image.open(gif) as image:
+        assert image.n_frames == len(data["time"])
+    from matplotlib.animation import PillowWriter
+
+    monkeypatch.setattr(PillowWriter, "isAvailable", classmethod(lambda cls: False))  # no GIF writer: a strip
+    strip = render_episode(data, tmp_path / "strip.gif")
+    assert strip.suffix == ".png" and strip.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_prediction_error_grows_with_the_horizon_and_is_small_one_step_ahead():
+    problem = TJunction(turn="right")
+    with make_env({"turn": "right", "density": 0.4}, {"timeout": 20.0}) as env:
+        result = prediction_errors(env, problem, seed=5)
+    errors = np.array(result["error_sum"]) / np.array(result["count"])
+    assert result["horizons"] == list(range(1, 16)) and min(result["count"]) > 50
+    assert errors[0] < 0.3  # one step: about the sensor noise (0.1 m per axis)
+    assert np.all(np.diff(errors) > 0)  # the error grows with every step of prediction
+    json.dumps(result)  # a results record
