@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from pomdpkit.imm import IMMState
 from pomdpkit.problems.intersection import SensorModel, TJunction, TJunctionBelief, TJunctionState
 from pomdpkit.problems.intersection.observation import EgoState, Observation
 
@@ -50,27 +51,30 @@ def test_initialize_from_the_model_prior_matches_its_moments():
     scene = PROBLEM.initial_state()
     b = PROBLEM.default_updater().initialize(scene)
     rng = np.random.default_rng(0)
-    truth = np.array([scene.sample(rng).cars for _ in range(4000)])  # (draws, n, 6)
-    samples = np.array([b.sample(rng).cars for _ in range(4000)])
-    np.testing.assert_allclose(samples.mean(axis=0), truth.mean(axis=0), atol=2.5)  # x std 46 m: 4 sigma ~ 3 m
-    np.testing.assert_allclose(samples.std(axis=0), truth.std(axis=0), rtol=0.08, atol=1e-9)
+    truth = np.array([scene.sample(rng).cars for _ in range(20000)])  # (draws, n, 6)
+    samples = np.array([b.sample(rng).cars for _ in range(20000)])
+    np.testing.assert_allclose(samples.mean(axis=0), truth.mean(axis=0), atol=1.5)  # x std 46 m: 4.6 sigma
+    # stds within 6% (the acceleration, a 20 % mixture with heavy tails, has a relative error of ~2 % here)
+    np.testing.assert_allclose(samples.std(axis=0), truth.std(axis=0), rtol=0.06, atol=1e-9)
     assert b.ego.s == PROBLEM.stop_line_s and b.ids == tuple(range(PROBLEM.n_cars))
     with pytest.raises(TypeError, match="needs an Observation"):
         PROBLEM.default_updater().initialize([1, 2, 3])
 
 
 def test_samples_draw_modes_by_probability_and_states_from_the_mode_gaussians():
-    u = PROBLEM.default_updater()
-    b = u.initialize(observation([[-40, -1.6, math.pi / 2, 10]]))
-    for t in range(1, 9):  # let the filter run so both modes have distinct, correlated Gaussians
-        b = u.update(b, 0.0, observation([[-40 + 2.5 * t - 0.1 * t * t, -1.6, math.pi / 2, 10 - 0.8 * t]],
-                                         time=0.25 * t))
     rng = np.random.default_rng(1)
+    A = rng.normal(size=(2, 6, 6))
+    covs = A @ np.swapaxes(A, 1, 2) + 0.1 * np.eye(6)
+    covs[0, 2, :] = covs[0, :, 2] = covs[0, 5, :] = covs[0, :, 5] = 0.0  # CV: acceleration exactly zero
+    means = rng.normal(scale=5.0, size=(2, 6))
+    means[0, [2, 5]] = 0.0
+    b = TJunctionBelief(EgoState(10.0, 0.0), ("car",), IMMState(means[None], covs[None], [[0.35, 0.65]]), 1.0)
     draws = [b.sample(rng) for _ in range(20000)]
     modes = np.array([d.modes[0] for d in draws])
     cars = np.array([d.cars[0] for d in draws])
     p_ca = b.mode_probabilities[0, 1]
     assert abs(modes.mean() - p_ca) < 4 * math.sqrt(p_ca * (1 - p_ca) / len(draws))
+    assert np.all(np.abs(cars[modes == 0][:, [2, 5]]) < 1e-12)
     for m in (0, 1):
         mine = cars[modes == m]
         standard_error = np.sqrt(np.diag(b.tracks.covariances[0, m]) / len(mine))

@@ -112,7 +112,7 @@ class TJunctionUpdater(Updater):
             return prior
         if isinstance(prior, Observation):
             z, R = self.sensor.linear_measurement(prior.cars)
-            return self._belief(prior.ego, prior.ids, self._new_tracks(z, R), prior.time)
+            return self._belief(prior.ego, prior.ids, self.new_tracks(z, R), prior.time)
         if isinstance(prior, InitialScene):
             mean, cov = prior.track_moments()
             tracks = IMMState.from_gaussian(mean, cov, prior.mode_probabilities, n_models=2)
@@ -124,7 +124,7 @@ class TJunctionUpdater(Updater):
     def _belief(self, ego, ids, tracks, time) -> TJunctionBelief:
         return TJunctionBelief(ego, ids, tracks, time, use_kernels=self.problem.use_kernels)
 
-    def _new_tracks(self, z: np.ndarray, R: np.ndarray) -> IMMState:
+    def new_tracks(self, z: np.ndarray, R: np.ndarray) -> IMMState:
         """Tracks started from single measurements [z_x, z_y, z_vx, z_vy] (m, 4) with covariances (m, 4, 4):
         position and velocity as measured, acceleration zero (exactly so under CV, with variance
         ``initial_acceleration_std``^2 under CA)."""
@@ -156,7 +156,7 @@ class TJunctionUpdater(Updater):
         if seen:
             tracks = self.imm.update(predicted.take([known[observation.ids[j]] for j in seen]), z[seen], R[seen])
         if new:
-            tracks = tracks.concatenate(self._new_tracks(z[new], R[new]))
+            tracks = tracks.concatenate(self.new_tracks(z[new], R[new]))
         order = np.argsort(np.array(seen + new, dtype=int), kind="stable")  # back to the observation's order
         return self._belief(observation.ego, observation.ids, tracks.take(order), observation.time)
 

@@ -9,6 +9,15 @@ constant acceleration driven by white-noise jerk of spectral density ``sigma_ca*
 Kirubarajan 2001, sections 6.2.2-6.2.3). Each can differ per axis: x runs along the main road, so for main-road
 cars the x value is the longitudinal noise and the y value the lateral one.
 
+Default values: the maximum-likelihood fit of ``benchmarks/fit_motion_model.py`` to SUMO traffic (IDM drivers,
+density 0.2): sigma_cv = 0.05 and p[CV -> CA] = 0.01 sit on the lower bounds of the fit's search range (undisturbed
+SUMO cars cruise at exactly constant speed, so the likelihood keeps rising as they shrink; the floors keep some
+spread in the planner's futures), sigma_ca = 0.6, p[CA -> CV] = 0.04 (a CA phase lasts ~6 s on average). The
+lateral densities are 0.01: the main-road cars never leave their lane's centre line, and a larger lateral noise
+lets the very precise across-heading velocity measurement (below) decide the mode instead of the longitudinal
+motion. On held-out SUMO traffic the fitted model's mean prediction is off by 0.55 m after 10 steps (2.5 s), 1.6 m
+for cars that brake or accelerate (the paper reports 2.15 m).
+
 Sensor: position measured with white noise ``sigma_position`` per axis, speed with ``sigma_speed``, heading exact.
 For the Kalman filter the pair (heading theta, speed z_v) becomes a velocity measurement ``z_v * u`` with
 ``u = (sin theta, cos theta)`` and covariance ``sigma_speed**2 u u^T + sigma_cross**2 u_perp u_perp^T``. This is
@@ -58,9 +67,9 @@ class MotionModel:
     t+1 | mode i at t), modes ordered (CV, CA)."""
 
     dt: float = attrs.field(default=0.25, validator=attrs.validators.gt(0))
-    sigma_cv: tuple = attrs.field(default=(1.0, 0.1), converter=_axis_pair)
-    sigma_ca: tuple = attrs.field(default=(2.0, 0.1), converter=_axis_pair)
-    switching: np.ndarray = attrs.field(default=((0.9, 0.1), (0.1, 0.9)), converter=_switching,
+    sigma_cv: tuple = attrs.field(default=(0.05, 0.01), converter=_axis_pair)
+    sigma_ca: tuple = attrs.field(default=(0.6, 0.01), converter=_axis_pair)
+    switching: np.ndarray = attrs.field(default=((0.99, 0.01), (0.04, 0.96)), converter=_switching,
                                         eq=attrs.cmp_using(eq=np.array_equal))
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray]:
