@@ -9,10 +9,10 @@
    switching probabilities, each kept inside a plausible range (BOUNDS; Nelder-Mead on logit-scaled parameters).
    Unbounded, the fit on mostly cruising traffic degenerates (sigma_cv -> 0 and modes flipping every step). The
    lateral (y) densities stay at ``--lateral``: SUMO's main-road cars never leave their lane's centre line.
-4. On held-out episodes (seeds 4-7, 12-15, ...; fitting uses 0-3, 8-11, ...): filter each window, predict 1..15 steps ahead
-   with the IMM's predict-only step and report the mean distance between the predicted (combined) mean centre and
-   the true one, for all windows and for the windows where the car braked or accelerated (|a| > 1 m/s^2 at some
-   frame). The paper reports 2.15 m at 10 steps (2.5 s).
+4. On held-out episodes (seeds 4-7, 12-15, ...; fitting uses 0-3, 8-11, ...): filter each window, predict 1..15
+   steps ahead with the IMM's predict-only step and report the mean distance between the predicted (combined) mean
+   centre and the true one, for all windows and for the windows where the car braked or accelerated
+   (|a| > 1 m/s^2 at some frame). The paper reports 2.15 m at 10 steps (2.5 s).
 
 Prints JSON lines: {"kind": "data", ...}, {"kind": "fit", ...}, {"kind": "prediction_error", ...}.
 Run: ``python benchmarks/fit_motion_model.py --episodes 40`` (about a minute).
