@@ -160,3 +160,11 @@ def test_settings_and_filters_parse_python_literals():
         parse_settings(["tree_queries=5"])
     assert json.loads(json.dumps(experiment_config(EXPERIMENTS["density"], 3, {"env": {"timeout": 30}})))[
         "env"] == {"timeout": 30}
+
+
+def test_cli_rejects_bad_settings_before_running_anything(tmp_path, capsys):
+    code = experiment_command(["tables", "--out", str(tmp_path), "--workers", "0", "--episodes", "1",
+                               "--set", "planner.tree_querys=10"])
+    assert code == 2
+    assert "Did you mean 'tree_queries'?" in capsys.readouterr().err
+    assert not (tmp_path / "tables.jsonl").exists()

@@ -11,16 +11,18 @@ import argparse
 import ast
 import os
 import sys
+import traceback
 from collections.abc import Sequence
 from typing import Any
 
 import pomdpkit
-from pomdpkit.executors import make_executor
+from pomdpkit.executors import TaskError, make_executor
 from pomdpkit.results import ResultsFileError, read_records
 
 from .experiments import (
     EXPERIMENTS,
     POLICIES,
+    SettingsError,
     make_env,
     make_policy,
     make_problem,
@@ -113,9 +115,14 @@ def experiment_command(argv: list[str]) -> int:
                 records = run_experiment(experiment, episodes, args.out, executor, args.seed,
                                          parse_settings(args.set), progress=False if args.no_progress else None,
                                          notify=lambda note: print(note, file=sys.stderr))
-    except ResultsFileError as error:
+    except (ResultsFileError, SettingsError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except TaskError as error:
+        traceback.print_exception(error.__cause__, file=sys.stderr)
+        print(f"error: {error}\nevery episode finished before is saved in {path}; once fixed, the same command "
+              "resumes", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"\ninterrupted: every finished episode is saved in {path}; run the same command to resume",
               file=sys.stderr)

@@ -188,6 +188,25 @@ def fidelity_episode(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -
 
 
 # --- running and reporting --------------------------------------------------------------------------------
+class SettingsError(ValueError):
+    """A ``--set`` override that the planning model, the planner or the SUMO world rejects."""
+
+
+def check_settings(experiment: Experiment, overrides: Mapping[str, Mapping[str, Any]]) -> None:
+    """Build one problem, policy and (unstarted) world per kind of cell here, so that a bad override fails at
+    once with its own message instead of in every worker."""
+    for params in {c.get("policy"): c for c in experiment.cells}.values():
+        try:
+            problem = make_problem(params, overrides.get("problem", {}))
+            if "policy" in params:
+                make_policy(params, problem, overrides.get("planner", {}), seed=0)
+            make_env(params, overrides.get("env", {})).close()
+        except (TypeError, ValueError, KeyError) as error:
+            raise SettingsError(f"{type(error).__name__}: {error} (check the --set planner.*, problem.* and env.* "
+                                "settings)") from error
+
+
+
 def results_path(out: str | os.PathLike, experiment: Experiment) -> Path:
     return Path(out) / f"{experiment.name}.jsonl"
 
@@ -199,6 +218,8 @@ def run_experiment(experiment: Experiment, episodes: int, out: str | os.PathLike
     records. ``notify`` receives the results file's notes (resuming, a dropped truncated line). ``episode``
     replaces the SUMO episode function ``(settings, task) -> metrics`` (for tests); it must be picklable."""
     config = experiment_config(experiment, seed, overrides or {})
+    if episode is None:
+        check_settings(experiment, config)
     tasks = plan_tasks(experiment.cells, episodes, seed, seed_by=experiment.seed_by)
     function = functools.partial(episode or run_task, config)
     with ResultsFile(results_path(out, experiment), config, pomdpkit.__version__) as results:
