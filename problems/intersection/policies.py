@@ -58,7 +58,8 @@ def time_to_collision(ego_x: float, ego_vx: float, cars_x: np.ndarray, cars_vx: 
     """TTC (s) of each car (n,): distance from its front bumper to the line x = ego_x over its closing speed;
     inf for a car that does not approach. Positions are car centres (m), velocities along x (m/s)."""
     dx = np.asarray(cars_x, dtype=float) - ego_x
-    closing = np.where(dx > 0.0, -(np.asarray(cars_vx, dtype=float) - ego_vx), cars_vx - ego_vx)
+    relative_vx = np.asarray(cars_vx, dtype=float) - ego_vx
+    closing = np.where(dx > 0.0, -relative_vx, relative_vx)
     distance = np.maximum(np.abs(dx) - car_length / 2, 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(closing > 0.0, distance / closing, np.inf)

@@ -1,0 +1,173 @@
+"""The TTC baseline (hand-made scenes, the compiled rule against the plain one) and the POMCP-DPW planner."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from pomdpkit.problems.intersection import (
+    IDMParameters,
+    TJunction,
+    TJunctionState,
+    TTCPolicy,
+    TTCRolloutEstimator,
+    TTCRolloutPolicy,
+    paper_planner,
+)
+from pomdpkit.problems.intersection import kernels as K
+from pomdpkit.problems.intersection import reference as ref
+from pomdpkit.problems.intersection.observation import EgoState, Observation
+from pomdpkit.problems.intersection.policies import nearest_action, time_to_collision
+from pomdpkit.problems.intersection.state import COLLIDED, CROSSED, RUNNING, STEP_NOISE, TRANSITION_NOISE
+
+PROBLEM = TJunction(turn="left")
+EAST, WEST = math.pi / 2, -math.pi / 2
+
+
+def state(ego_s=10.0, ego_v=0.0, cars=()):
+    cars = np.array(cars, dtype=float).reshape(-1, 6)
+    return TJunctionState.build(EgoState(ego_s, ego_v), cars, np.zeros(len(cars), dtype=int))
+
+
+def test_time_to_collision_on_hand_made_scenes():
+    # the ego waits at x = 1.6; the front bumper of a car is half a car (2.5 m) ahead of its centre
+    ttc = time_to_collision(1.6, 0.0, [-28.4, 31.6, 30.0, -30.0, 1.6 - 2.0], [10.0, -15.0, 12.0, 0.0, 5.0], 5.0)
+    np.testing.assert_allclose(ttc[:2], [27.5 / 10.0, 27.5 / 15.0])  # approaching from the west / east
+    assert ttc[2] == math.inf and ttc[3] == math.inf  # receding, stopped
+    assert ttc[4] == 0.0  # already across the line and closing
+    # relative to a moving ego: closing speed is the difference of the x velocities
+    assert time_to_collision(0.0, 2.0, [20.0], [-8.0], 5.0)[0] == pytest.approx(17.5 / 10.0)
+
+
+def test_compiled_ttc_matches_the_plain_rule_on_random_scenes():
+    rule = TTCRolloutPolicy(PROBLEM)
+    model = PROBLEM._model_vector
+    policy = K.pack_policy(4.5, PROBLEM.stop_line_s, 2.0, 13.88, 4.0)
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        n = int(rng.integers(0, 6))
+        cars = np.column_stack([rng.uniform(-120, 120, n), rng.normal(0, 10, n), np.zeros(n),
+                                rng.choice([-1.6, 1.6], n), np.zeros(n), np.zeros(n)])
+        s = state(ego_s=float(rng.choice([10.0, rng.uniform(0, 40)])), ego_v=float(rng.choice([0.0, 3.0])),
+                  cars=cars)
+        assert K.min_time_to_collision(s.vector, model) == pytest.approx(rule.min_ttc(s), abs=1e-12)
+        assert K.ACCELERATION_VALUES == 16
+        assert model[K.ACCELERATION_VALUES + K.ttc_action(s.vector, model, policy)] == rule.action(s, rng)
+
+
+def test_idm_crossing_phase_is_quantized_to_the_nearest_action():
+    idm = IDMParameters()
+    assert idm.acceleration(0.0) == 2.0
+    assert nearest_action(idm.acceleration(10.0)) == 2.0  # 2 (1 - (10 / 13.88)^4) = 1.46
+    assert nearest_action(idm.acceleration(12.0)) == 0.0  # 0.88
+    assert nearest_action(-3.0) == -4.0 and nearest_action(-1.0) == -2.0  # ties go to the lower action
+
+
+def test_the_estimator_is_the_discounted_return_of_the_plain_ttc_rollout():
+    estimator = TTCRolloutEstimator(PROBLEM)
+    rule = TTCRolloutPolicy(PROBLEM)
+    reference_problem = TJunction(turn="left", use_kernels=False)
+    rng = np.random.default_rng(0)
+    for trial in range(30):
+        start = PROBLEM.initial_state().sample(rng)
+        depth = int(rng.integers(1, 16))
+        value = estimator(start, depth, np.random.default_rng(trial))
+        noise = np.random.default_rng(trial).standard_normal((depth, start.n_cars, TRANSITION_NOISE))
+        total, weight, s = 0.0, 1.0, start
+        for t in range(depth):
+            if PROBLEM.is_terminal(s):
+                break
+            vector, reward = ref.reference_transition(reference_problem, s.vector, rule.action(s), noise[t])
+            s = TJunctionState(vector, s.ids)
+            total += weight * reward
+            weight *= PROBLEM.discount
+        assert value == pytest.approx(total, abs=1e-9)
+    assert estimator(start, 0, rng) == 0.0
+
+
+def belief_of(scene, problem=PROBLEM):
+    rows = np.array([[c[0], c[3], math.atan2(c[1], c[4]), math.hypot(c[1], c[4])] for c in scene.cars])
+    return problem.default_updater().initialize(Observation(scene.ego, scene.ids, rows, 0.0))
+
+
+def test_ttc_policy_waits_for_two_consecutive_clear_checks_then_keeps_crossing():
+    policy = TTCPolicy(PROBLEM)
+    clear = belief_of(state(cars=[[-80.0, 10.0, 0, -1.6, 0, 0]]))  # TTC = 7.9 s
+    busy = belief_of(state(cars=[[-30.0, 10.0, 0, -1.6, 0, 0]]))  # TTC = 2.9 s
+    assert policy.action(clear) == 0.0 and not policy.crossing  # one check is not enough
+    assert policy.action(busy) == 0.0  # the count restarts
+    assert policy.action(clear) == 0.0
+    action, info = policy.action_info(clear)
+    assert action == 2.0 and info["crossing"] and info["ttc"] == pytest.approx((81.6 - 2.5) / 10)
+    assert policy.action(busy) == 2.0  # once crossing, it goes on
+    policy.reset()
+    assert policy.action(busy) == 0.0 and not policy.crossing
+
+
+def test_ttc_rule_on_states_holds_while_a_car_is_close_and_crosses_once_moving():
+    rule = TTCRolloutPolicy(PROBLEM, threshold=4.5)
+    rng = np.random.default_rng(0)
+    assert rule.action(state(cars=[[-30.0, 10.0, 0, -1.6, 0, 0]]), rng) == 0.0
+    assert rule.action(state(cars=[[-80.0, 10.0, 0, -1.6, 0, 0]]), rng) == 2.0
+    assert rule.action(state(ego_s=10.5, ego_v=1.0, cars=[[-30.0, 10.0, 0, -1.6, 0, 0]]), rng) == 2.0
+
+
+# --- the planner ------------------------------------------------------------------------------------------------
+def run(problem, start, planner, steps, seed=0):
+    """Plan and act in the model world from ``start`` (beliefs from the model's own observations)."""
+    rng = np.random.default_rng(seed)
+    updater = problem.default_updater()
+    belief, s, actions = belief_of(start, problem), start, []
+    planner.reset()
+    for _ in range(steps):
+        action = planner.action(belief)
+        step = problem.step(s, action, rng)
+        s = step.next_state
+        actions.append(action)
+        if problem.is_terminal(s):
+            break
+        belief = updater.update(belief, action, step.observation)
+        planner.observe(action, step.observation, belief)
+    return s, actions
+
+
+def test_planner_crosses_an_empty_road_without_waiting():
+    problem = TJunction(turn="right")
+    final, actions = run(problem, state(), paper_planner(problem, seed=1), steps=40)
+    assert final.vector[4] == CROSSED
+    assert actions[0] == 2.0 and min(actions) >= 0.0, actions
+    assert len(actions) <= 24  # accelerating all the way takes 21 steps on the right turn
+
+
+def test_planner_waits_for_a_car_that_would_hit_it_then_crosses_behind_it():
+    scene = state(cars=[[1.6 - 25.0, 12.0, 0, -1.6, 0, 0]])  # on the near lane, 2.1 s from the ego's line
+    planner = paper_planner(PROBLEM, seed=2)
+    assert planner.action(belief_of(scene)) != 2.0
+    final, actions = run(PROBLEM, scene, planner, steps=60, seed=2)
+    assert final.vector[4] == CROSSED, (final, actions)  # and did not collide
+    assert actions[0] != 2.0, actions
+
+
+def certain_collision(problem, scene, first_action, continuations=3, tail=16):
+    """Whether every noise-free continuation (all 4**continuations action sequences, then accelerating) collides."""
+    zero = np.zeros((scene.n_cars, STEP_NOISE))
+    for rest in itertools.product(problem.actions(), repeat=continuations):
+        vector = scene.vector
+        for a in (first_action, *rest, *([2.0] * tail)):
+            vector, _ = ref.reference_transition(problem, vector, a, zero)
+            if vector[4] != RUNNING:
+                break
+        if vector[4] != COLLIDED:
+            return False
+    return True
+
+
+@pytest.mark.parametrize("ego_s, ego_v, car_x", [(13.0, 4.0, -22.0), (14.0, 5.0, -18.0), (15.0, 4.0, -18.0)])
+def test_planner_never_picks_an_action_that_collides_with_certainty(ego_s, ego_v, car_x):
+    """The ego is entering the near lane with a car coming: braking or holding the speed cannot avoid it."""
+    scene = state(ego_s=ego_s, ego_v=ego_v, cars=[[car_x, 12.0, 0, -1.6, 0, 0]])
+    doomed = {a for a in PROBLEM.actions() if certain_collision(PROBLEM, scene, a)}
+    assert doomed == {-4.0, -2.0, 0.0}  # the scene is what it claims: only accelerating can escape
+    for seed in range(2):
+        assert paper_planner(PROBLEM, seed=seed).action(belief_of(scene)) not in doomed
