@@ -206,7 +206,6 @@ def check_settings(experiment: Experiment, overrides: Mapping[str, Mapping[str, 
                                 "settings)") from error
 
 
-
 def results_path(out: str | os.PathLike, experiment: Experiment) -> Path:
     return Path(out) / f"{experiment.name}.jsonl"
 

@@ -15,6 +15,8 @@ from collections.abc import Iterable, Mapping, Sequence
 import attrs
 import numpy as np
 
+from . import paper
+
 Z95 = 1.959963984540054  # two-sided 95 % quantile of the standard normal
 POLICY_NAMES = {"pomcp": "POMCP-DPW", "ttc": "TTC", "random": "random"}
 """Display names of the policies."""
@@ -155,8 +157,6 @@ def _section(title: str, table: str) -> str:
 
 
 def _policy_table(records: Sequence[Mapping], turn: str, metrics: Sequence[str]) -> str:
-    from . import paper
-
     summary = summarize([r for r in records if r["turn"] == turn], ("policy",), metrics)
     order = list(POLICY_NAMES)
     summary = dict(sorted(summary.items(), key=lambda kv: order.index(kv[0][0]) if kv[0][0] in order else len(order)))
@@ -179,19 +179,16 @@ def _sweep_table(records: Sequence[Mapping], keys: Sequence[str], metrics: Seque
 def fidelity_summary(records: Sequence[Mapping]) -> list[tuple[int, float, float, int]]:
     """(horizon in steps, horizon in s, mean position error in m, number of predictions) pooled over episodes."""
     totals: dict[int, list[float]] = {}
-    dt = 0.25
     for record in records:
-        dt = record.get("dt", dt)
         for k, total, count in zip(record["horizons"], record["error_sum"], record["count"], strict=True):
             acc = totals.setdefault(int(k), [0.0, 0])
             acc[0] += total
             acc[1] += count
+    dt = records[0]["dt"] if records else math.nan
     return [(k, k * dt, s / n if n else math.nan, int(n)) for k, (s, n) in sorted(totals.items())]
 
 
 def _fidelity_table(records: Sequence[Mapping]) -> str:
-    from . import paper
-
     published = paper.PREDICTION_ERROR
     rows = [[str(k), f"{t:.2f}", f"{e:.3f}", str(n),
              f"{published['mean_position_error_m']:g}" if k == published["horizon_steps"] else ""]
@@ -201,8 +198,6 @@ def _fidelity_table(records: Sequence[Mapping]) -> str:
 
 def report_markdown(experiment, records: Sequence[Mapping]) -> str:
     """The Markdown report of an experiment (an ``experiments.Experiment``) from its records."""
-    from . import paper
-
     lines = [f"# {experiment.name}: {experiment.description}\n"]
     if not records:
         return lines[0] + "\nNo episodes yet.\n"
