@@ -22,7 +22,7 @@ import attrs
 
 from pomdpkit import POMDP
 
-from .estimators import has_terminal_states
+from .estimators import SpaceSampler, has_terminal_states
 from .params import WideningParams
 from .pomcp import POMCPPlanner
 from .tree import SearchTree, observation_key, same_action
@@ -54,8 +54,7 @@ class DPWPlanner(POMCPPlanner):
         if solver.next_action is not None:
             self.next_action = solver.next_action
         elif self.actions is None:
-            space = problem.actions()
-            self.next_action = lambda state, rng: space.sample(rng)
+            self.next_action = SpaceSampler(problem.actions()).action
         else:
             self.next_action = None  # finite actions, all tried: widening on observations only
         self.explicit_reward = type(problem).reward is not POMDP.reward

@@ -132,7 +132,7 @@ def leaf_estimator(rollout: Any, problem: POMDP, actions: tuple | None) -> LeafE
     if kind == "random":
         if actions is None:
             space = problem.actions()
-            return PolicyRollout(problem, _SpaceSampler(space))
+            return PolicyRollout(problem, SpaceSampler(space))
         return RandomRollout(problem, actions)
     if kind == "policy":
         return PolicyRollout(problem, rollout)
@@ -141,8 +141,8 @@ def leaf_estimator(rollout: Any, problem: POMDP, actions: tuple | None) -> LeafE
     return ConstantValue(rollout)
 
 
-class _SpaceSampler:
-    """A rollout policy drawing actions from a continuous action space with ``sample(rng)``."""
+class SpaceSampler:
+    """A rollout policy (or DPW's next-action sampler) drawing actions from a space with ``sample(rng)``."""
 
     def __init__(self, space: Any):
         self.space = space

@@ -22,18 +22,42 @@ from pomdpkit import POMDP
 from .estimators import has_terminal_states
 from .export import TreeView
 from .params import TreeSearchParams
-from .planner import OnlinePlanner, state_sampler
+from .planner import OnlinePlanner, require_planning_model, state_sampler
 from .tree import SearchTree, observation_key
+
+
+def _backend_name(instance, attribute, value):
+    if value not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(map(repr, BACKENDS))}, got {value!r}")
+
+
+BACKENDS = ("auto", "python", "numba")
 
 
 @attrs.frozen(init=False, eq=False)
 class POMCPSolver(TreeSearchParams):
-    """POMCP. Defaults: depth 20, c 1.0, 1000 queries, random rollouts; see :class:`TreeSearchParams`."""
+    """POMCP. Defaults: depth 20, c 1.0, 1000 queries, random rollouts; see :class:`TreeSearchParams`.
+
+    ``backend``: "python" simulates with the problem's ``step``; "numba" compiles a finite problem (``states()`` and
+    explicit parts) and searches it in a compiled kernel (same algorithm, tens of times faster); "auto" (default)
+    uses numba when it applies (see :mod:`pomdpkit.solvers.tabular_pomcp`), else python.
+    """
 
     description = "POMCP: UCB1 Monte Carlo tree search over histories with particle beliefs (Silver & Veness 2010)"
 
-    def solve(self, problem: POMDP) -> POMCPPlanner:
+    backend: str = attrs.field(default="auto", validator=_backend_name)
+
+    def solve(self, problem: POMDP) -> OnlinePlanner:
         """A planner for ``problem`` (needs finite actions and ``step``)."""
+        if self.backend != "python":
+            from .tabular_pomcp import TabularPOMCPPlanner, compiled_backend_problem
+
+            require_planning_model(problem, type(self).__name__)
+            model = compiled_backend_problem(self, problem)
+            if not isinstance(model, str):
+                return TabularPOMCPPlanner(self, problem, model)
+            if self.backend == "numba":
+                raise ValueError(f"backend='numba' does not apply to {type(problem).__name__}: {model}")
         return POMCPPlanner(self, problem)
 
 
@@ -44,11 +68,14 @@ def uniform_sampler(states: list, rng: np.random.Generator) -> Callable[[], Any]
 
 
 class POMCPPlanner(OnlinePlanner):
-    """The POMCP policy: ``action_info(belief)`` searches; ``observe`` keeps the subtree for the next step.
+    """The POMCP policy (python backend): ``action_info(belief)`` searches; ``observe`` keeps the subtree for the
+    next step.
 
     ``info`` adds ``reused_tree`` (whether the search started from a kept subtree), ``tree_size`` (history nodes)
     and, with ``tree_in_info``, ``tree`` (a :class:`TreeView`).
     """
+
+    backend = "python"
 
     def __init__(self, solver: TreeSearchParams, problem: POMDP):
         super().__init__(solver, problem)
@@ -95,7 +122,7 @@ class POMCPPlanner(OnlinePlanner):
         self._expand(tree, 0)
         done, max_depth = self._simulate(tree, draw_root, queries, deadline)
         root_actions = [(tree.a_action[a], tree.a_visits[a], tree.a_value[a]) for a in tree.h_actions[0]]
-        extra = {"reused_tree": reused, "tree_size": tree.n_histories}
+        extra = {"reused_tree": reused, "tree_size": tree.n_histories, "backend": self.backend}
         if self.solver.tree_in_info:
             extra["tree"] = TreeView(tree)
         return root_actions, done, max_depth, extra
