@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -47,6 +48,28 @@ def canonical_json(value: Any) -> str:
 def fingerprint(config: Mapping[str, Any]) -> str:
     """A short hash (16 hex digits) of a configuration's canonical JSON."""
     return hashlib.sha256(canonical_json(config).encode()).hexdigest()[:16]
+
+
+def plain_config(value: Any) -> Any:
+    """A JSON view of a configuration value, to record and compare runs by.
+
+    attrs instances become dicts of their ``init`` fields, mappings dicts (keys as strings), sequences and arrays
+    lists, numpy scalars numbers, infinities strings; any other object becomes its class name (its repr may
+    hold a memory address, which would make equal configurations differ).
+    """
+    if attrs.has(type(value)):
+        return {f.alias or f.name: plain_config(getattr(value, f.name)) for f in attrs.fields(type(value)) if f.init}
+    if isinstance(value, Mapping):
+        return {str(k): plain_config(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray | list | tuple):
+        return [plain_config(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)  # "inf": standard JSON has no infinity
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    return type(value).__name__
 
 
 def derive_seed(base_seed: int, *key: int | str) -> int:

@@ -233,3 +233,25 @@ def test_progress_bar_is_silent_when_not_a_terminal(tmp_path):
             bar.update(3)
     assert (tmp_path / "bar.txt").read_text() == ""
     assert [format_duration(s) for s in (42, 187, 7500, float("nan"))] == ["42s", "3m07s", "2h05m", "?"]
+
+
+def test_plain_config_is_json_and_stable_for_objects():
+    import attrs
+    import numpy as np
+
+    from pomdpkit.results import plain_config
+
+    @attrs.frozen
+    class Inner:
+        gain: float = 1.5
+        _hidden: int = attrs.field(default=0, alias="hidden")
+        derived: int = attrs.field(init=False, default=3)
+
+    class Opaque:
+        pass
+
+    value = {"inner": Inner(), 2.0: np.array([1, 2]), "t": (np.float64(0.5), None), "f": Opaque(),
+             "limit": float("inf")}
+    assert plain_config(value) == {"inner": {"gain": 1.5, "hidden": 0}, "2.0": [1, 2], "t": [0.5, None],
+                                   "f": "Opaque", "limit": "inf"}
+    assert json.loads(json.dumps(plain_config(value), allow_nan=False)) == plain_config(value)

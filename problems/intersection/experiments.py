@@ -27,7 +27,7 @@ import attrs
 
 import pomdpkit
 from pomdpkit.executors import process_resource
-from pomdpkit.results import EpisodeTask, ResultsFile, plan_tasks, run_episodes
+from pomdpkit.results import EpisodeTask, ResultsFile, plain_config, plan_tasks, run_episodes
 
 from . import paper
 from .reward import ACCELERATIONS, Reward
@@ -119,14 +119,16 @@ def experiment_config(experiment: Experiment, seed: int, overrides: Mapping[str,
     """The configuration a results file is bound to: what decides the records besides each cell's parameters.
 
     ``overrides`` holds ``planner`` (POMCP-DPW parameters over ``paper_planner``'s), ``problem`` (the planning
-    model's configuration) and ``env`` (the SUMO world's) settings. Episodes per cell, workers and the output
-    directory are not part of it: a run may be extended with more episodes or resumed on other workers.
+    model's configuration) and ``env`` (the SUMO world's) settings; ``effective`` every resulting setting (see
+    :func:`effective_settings`), so that a changed default is caught too. Episodes per cell, workers and the
+    output directory are not part of it: a run may be extended with more episodes or resumed on other workers.
     """
     unknown = set(overrides) - {"planner", "problem", "env"}
     if unknown:
         raise ValueError(f"unknown settings groups {sorted(unknown)}: use planner.*, problem.* or env.*")
-    return {"experiment": experiment.name, "seed": int(seed),
-            **{group: dict(sorted(overrides.get(group, {}).items())) for group in ("planner", "problem", "env")}}
+    groups = {group: dict(sorted(overrides.get(group, {}).items())) for group in ("planner", "problem", "env")}
+    return {"experiment": experiment.name, "seed": int(seed), **groups,
+            "effective": effective_settings(experiment, groups)}
 
 
 # --- one episode (runs in a worker process) ---------------------------------------------------------------
@@ -192,18 +194,38 @@ class SettingsError(ValueError):
     """A ``--set`` override that the planning model, the planner or the SUMO world rejects."""
 
 
-def check_settings(experiment: Experiment, overrides: Mapping[str, Mapping[str, Any]]) -> None:
-    """Build one problem, policy and (unstarted) world per kind of cell here, so that a bad override fails at
-    once with its own message instead of in every worker."""
+def effective_settings(experiment: Experiment, overrides: Mapping[str, Mapping[str, Any]]) -> dict:
+    """Every setting the episodes run with, as JSON: the planning model, each policy kind's parameters and the SUMO
+    world, built from the experiment's first cell of each policy with the overrides applied. The cells then set
+    their own turn, density, threshold or action cost (recorded with each episode), so those are left out.
+
+    Building them here also makes a bad override fail at once, as a :class:`SettingsError` with its own message,
+    instead of in every worker.
+    """
+    per_cell = {"turn", "density", "threshold", "seed"}
+    settings: dict[str, Any] = {}
     for params in {c.get("policy"): c for c in experiment.cells}.values():
         try:
             problem = make_problem(params, overrides.get("problem", {}))
-            if "policy" in params:
-                make_policy(params, problem, overrides.get("planner", {}), seed=0)
-            make_env(params, overrides.get("env", {})).close()
+            settings.setdefault("problem", _without(plain_config(problem), per_cell | {"reward_model"}))
+            settings.setdefault("env", _without(plain_config(make_env(params, overrides.get("env", {})).config),
+                                                per_cell))
+            if params.get("policy") == "pomcp":
+                solver = make_policy(params, problem, overrides.get("planner", {}), seed=0).solver
+                settings["pomcp"] = _without(plain_config(solver), per_cell | {"rng"})
+            elif params.get("policy") == "ttc":
+                ttc = make_policy(params, problem, {}, seed=0)
+                settings["ttc"] = {"consecutive_checks": ttc.consecutive_checks, "idm": plain_config(ttc.idm)}
         except (TypeError, ValueError, KeyError) as error:
             raise SettingsError(f"{type(error).__name__}: {error} (check the --set planner.*, problem.* and env.* "
                                 "settings)") from error
+    if any("action_cost" not in c for c in experiment.cells):
+        settings["problem"]["reward_model"] = plain_config(Reward())  # Table I, unless a cell sets its cost
+    return settings
+
+
+def _without(config: dict, keys: set) -> dict:
+    return {k: v for k, v in config.items() if k not in keys}
 
 
 def results_path(out: str | os.PathLike, experiment: Experiment) -> Path:
@@ -217,8 +239,6 @@ def run_experiment(experiment: Experiment, episodes: int, out: str | os.PathLike
     records. ``notify`` receives the results file's notes (resuming, a dropped truncated line). ``episode``
     replaces the SUMO episode function ``(settings, task) -> metrics`` (for tests); it must be picklable."""
     config = experiment_config(experiment, seed, overrides or {})
-    if episode is None:
-        check_settings(experiment, config)
     tasks = plan_tasks(experiment.cells, episodes, seed, seed_by=experiment.seed_by)
     function = functools.partial(episode or run_task, config)
     with ResultsFile(results_path(out, experiment), config, pomdpkit.__version__) as results:
