@@ -232,3 +232,16 @@ def test_bad_configuration_and_actions_are_rejected_with_the_fix():
     state = p.initial_state().sample(np.random.default_rng(0))
     with pytest.raises(ValueError, match="action must be one of"):
         p.step(state, 1.0, np.random.default_rng(0))
+
+
+def test_explicit_reward_equals_the_reward_of_the_step():
+    rng = np.random.default_rng(12)
+    p = PROBLEMS["left"]
+    seen = set()
+    for _ in range(400):
+        state = random_state(rng, 3, "left")
+        action = float(rng.choice(p.actions()))
+        step = p.step(state, action, rng)
+        assert p.reward(state, action, step.next_state) == step.reward
+        seen.add(step.next_state.status)
+    assert seen == {RUNNING, COLLIDED, CROSSED}

@@ -125,23 +125,32 @@ def path_pose(path, s):
 
 
 @njit(cache=True)
-def _radius(theta, ax, ay, half_length, half_width):
-    along = abs(math.sin(theta) * ax + math.cos(theta) * ay)
-    across = abs(math.cos(theta) * ax - math.sin(theta) * ay)
-    return half_length * along + half_width * across
+def _reach(sin_t, cos_t, ax, ay, half_length, half_width):
+    """Half the extent along the unit axis (ax, ay) of a footprint with heading (sin_t, cos_t)."""
+    return half_length * abs(sin_t * ax + cos_t * ay) + half_width * abs(cos_t * ax - sin_t * ay)
+
+
+@njit(cache=True)
+def footprints_overlap(ax, ay, a_sin, a_cos, bx, by, b_sin, b_cos, half_length, half_width):
+    """The separating axis test of ``reference.rectangles_overlap``, headings given as (sin, cos)."""
+    dx, dy = bx - ax, by - ay
+    # footprints whose circumscribed circles are apart cannot overlap: the common case, decided cheaply
+    if dx * dx + dy * dy > 4.0 * (half_length * half_length + half_width * half_width):
+        return False
+    for s_, c_ in ((a_sin, a_cos), (b_sin, b_cos)):
+        for axis_x, axis_y in ((s_, c_), (c_, -s_)):
+            reach = (_reach(a_sin, a_cos, axis_x, axis_y, half_length, half_width)
+                     + _reach(b_sin, b_cos, axis_x, axis_y, half_length, half_width))
+            if abs(dx * axis_x + dy * axis_y) > reach:
+                return False
+    return True
 
 
 @njit(cache=True)
 def rectangles_overlap(ax, ay, a_theta, bx, by, b_theta, half_length, half_width):
-    """The separating axis test of ``reference.rectangles_overlap``."""
-    dx, dy = bx - ax, by - ay
-    for theta in (a_theta, b_theta):
-        for axis_x, axis_y in ((math.sin(theta), math.cos(theta)), (math.cos(theta), -math.sin(theta))):
-            reach = (_radius(a_theta, axis_x, axis_y, half_length, half_width)
-                     + _radius(b_theta, axis_x, axis_y, half_length, half_width))
-            if abs(dx * axis_x + dy * axis_y) > reach:
-                return False
-    return True
+    """:func:`footprints_overlap` with headings as angles (radians clockwise from north)."""
+    return footprints_overlap(ax, ay, math.sin(a_theta), math.cos(a_theta), bx, by, math.sin(b_theta),
+                              math.cos(b_theta), half_length, half_width)
 
 
 @njit(cache=True)
@@ -154,8 +163,9 @@ def transition(state, action_index, noise, model):
     s, v = advance_ego(state[EGO_S], state[EGO_V], a, model[DT], model[MAX_SPEED])
     nxt[EGO_S], nxt[EGO_V], nxt[EGO_A], nxt[TIME] = s, v, a, state[TIME] + model[DT]
     ex, ey, etheta = path_pose(path, s)
-    ex -= model[CAR_HALF_LENGTH] * math.sin(etheta)  # the ego's centre, half a car behind its front bumper
-    ey -= model[CAR_HALF_LENGTH] * math.cos(etheta)
+    e_sin, e_cos = math.sin(etheta), math.cos(etheta)
+    ex -= model[CAR_HALF_LENGTH] * e_sin  # the ego's centre, half a car behind its front bumper
+    ey -= model[CAR_HALF_LENGTH] * e_cos
     collided = False
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
@@ -168,8 +178,10 @@ def transition(state, action_index, noise, model):
             nxt[base + r] = total
         nxt[base + MODE] = mode
         if not collided:
-            heading = math.atan2(nxt[base + 1], nxt[base + 4])
-            collided = rectangles_overlap(ex, ey, etheta, nxt[base], nxt[base + 3], heading,
+            vx, vy = nxt[base + 1], nxt[base + 4]
+            speed = math.hypot(vx, vy)
+            c_sin, c_cos = (vx / speed, vy / speed) if speed > 0.0 else (0.0, 1.0)  # heading atan2(vx, vy)
+            collided = footprints_overlap(ex, ey, e_sin, e_cos, nxt[base], nxt[base + 3], c_sin, c_cos,
                                           model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH])
     reward = model[ACTION_COSTS + action_index]
     if collided:

@@ -115,6 +115,7 @@ class TJunction(POMDP):
     motion_arrays: tuple = attrs.field(init=False, repr=False)  # F (2, 6, 6), S (2, 6, 6), switch thresholds (2,)
     _kernels: Any = attrs.field(init=False, repr=False)
     _model_vector: Any = attrs.field(init=False, repr=False)
+    _rewards: dict = attrs.field(init=False, repr=False)  # action -> reward by next status (RUNNING, COLLIDED, CROSSED)
 
     def __attrs_post_init__(self):
         set_ = object.__setattr__
@@ -129,6 +130,8 @@ class TJunction(POMDP):
         kernels = _load_kernels() if self.use_kernels else None
         set_(self, "_kernels", kernels)
         set_(self, "_model_vector", kernels.pack_model(self) if kernels is not None else None)
+        r = self.reward_model
+        set_(self, "_rewards", {a: (r(a, False, False), r(a, True, False), r(a, False, True)) for a in ACCELERATIONS})
 
     @property
     def stop_line_s(self) -> float:
@@ -152,8 +155,7 @@ class TJunction(POMDP):
         """The reward of a step that led to ``next_state`` (it records whether that step collided or crossed)."""
         if state.vector[STATUS] != RUNNING:
             return 0.0
-        status = next_state.vector[STATUS]
-        return self.reward_model(float(action), status == COLLIDED, status == CROSSED)
+        return self._rewards[action][int(next_state.vector[STATUS])]
 
     def step(self, state: TJunctionState, action: float, rng: np.random.Generator) -> Step:
         """Sample (next state, observation, reward). A terminal state is absorbing with reward 0."""
