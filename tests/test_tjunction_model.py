@@ -245,3 +245,13 @@ def test_explicit_reward_equals_the_reward_of_the_step():
         assert p.reward(state, action, step.next_state) == step.reward
         seen.add(step.next_state.status)
     assert seen == {RUNNING, COLLIDED, CROSSED}
+
+
+def test_problem_pickles_for_worker_processes_and_steps_the_same_after():
+    import pickle
+
+    p = PROBLEMS["right"]
+    q = pickle.loads(pickle.dumps(p))
+    state = p.initial_state().sample(np.random.default_rng(0))
+    a, b = p.step(state, 2.0, np.random.default_rng(1)), q.step(state, 2.0, np.random.default_rng(1))
+    assert a.next_state == b.next_state and a.reward == b.reward

@@ -20,16 +20,9 @@ from pomdpkit import Distribution, Updater
 from pomdpkit.imm import IMMState
 
 from .dynamics import square_root
+from .model import InitialScene, compiled_kernels
 from .observation import EgoState, Observation
 from .state import NOISE_MODE, PHYSICAL, RUNNING, TRANSITION_NOISE, TJunctionState
-
-
-def _load_kernels():
-    try:
-        from . import kernels
-    except ImportError:
-        return None
-    return kernels
 
 
 @attrs.frozen(eq=False)
@@ -44,7 +37,6 @@ class TJunctionBelief(Distribution):
     _header: np.ndarray = attrs.field(init=False, repr=False)
     _factors: np.ndarray = attrs.field(init=False, repr=False)
     _cumulative: np.ndarray = attrs.field(init=False, repr=False)
-    _kernels: Any = attrs.field(init=False, repr=False)
 
     def __attrs_post_init__(self):
         if len(self.ids) != self.tracks.n_tracks:
@@ -53,7 +45,10 @@ class TJunctionBelief(Distribution):
         set_(self, "_header", np.array([self.ego.s, self.ego.v, self.ego.a, self.time, RUNNING], dtype=float))
         set_(self, "_factors", np.ascontiguousarray(square_root(self.tracks.covariances)))
         set_(self, "_cumulative", np.ascontiguousarray(np.cumsum(self.tracks.mode_probabilities, axis=1)))
-        set_(self, "_kernels", _load_kernels() if self.use_kernels else None)
+
+    @property
+    def _kernels(self):
+        return compiled_kernels() if self.use_kernels else None
 
     @property
     def n_cars(self) -> int:
@@ -106,8 +101,6 @@ class TJunctionUpdater(Updater):
     def initialize(self, prior: Any) -> TJunctionBelief:
         """The belief from the first ``Observation`` (the SUMO world), the model's ``initial_state()``
         (an ``InitialScene``) or an existing belief (returned as is)."""
-        from .model import InitialScene
-
         if isinstance(prior, TJunctionBelief):
             return prior
         if isinstance(prior, Observation):

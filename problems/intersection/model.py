@@ -28,6 +28,7 @@ The step runs as a compiled kernel (``kernels.py``) when numba is installed, els
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -55,10 +56,12 @@ from .state import (
 _ACTION_INDEX = {a: i for i, a in enumerate(ACCELERATIONS)}
 
 
-def _load_kernels():
+@functools.cache
+def compiled_kernels():
+    """The ``kernels`` module, or None when numba is not installed (then the numpy reference runs)."""
     try:
         from . import kernels
-    except ImportError:  # numba is optional: fall back on the numpy reference
+    except ImportError:
         return None
     return kernels
 
@@ -113,7 +116,6 @@ class TJunction(POMDP):
     sensor: SensorModel = attrs.field(init=False)
     path: Path = attrs.field(init=False, repr=False)  # the ego's path; arc length 0 is 10 m before the stop line
     motion_arrays: tuple = attrs.field(init=False, repr=False)  # F (2, 6, 6), S (2, 6, 6), switch thresholds (2,)
-    _kernels: Any = attrs.field(init=False, repr=False)
     _model_vector: Any = attrs.field(init=False, repr=False)
     _rewards: dict = attrs.field(init=False, repr=False)  # action -> reward by next status (RUNNING, COLLIDED, CROSSED)
 
@@ -127,11 +129,15 @@ class TJunction(POMDP):
         set_(self, "path", self.geometry.ego_path(self.turn))
         F, _ = self.motion.matrices()
         set_(self, "motion_arrays", (F, self.motion.noise_factors(), self.motion.switch_thresholds()))
-        kernels = _load_kernels() if self.use_kernels else None
-        set_(self, "_kernels", kernels)
+        kernels = self._kernels
         set_(self, "_model_vector", kernels.pack_model(self) if kernels is not None else None)
         r = self.reward_model
         set_(self, "_rewards", {a: (r(a, False, False), r(a, True, False), r(a, False, True)) for a in ACCELERATIONS})
+
+    @property
+    def _kernels(self):
+        # looked up, not stored: a module cannot be pickled, and problems travel to worker processes
+        return compiled_kernels() if self.use_kernels else None
 
     @property
     def stop_line_s(self) -> float:
