@@ -20,6 +20,7 @@ from pomdpkit.executors import TaskError, make_executor
 from pomdpkit.results import ResultsFileError, read_records
 
 from .experiments import (
+    EPISODE_METRICS,
     EXPERIMENTS,
     POLICIES,
     SettingsError,
@@ -181,9 +182,7 @@ def episode_command(argv: list[str]) -> int:
                                                   history.action_infos, strict=True), start=1):
             print(_format_step(t, obs, a, r, info))
         final = history.final_info
-        print("outcome: " + ", ".join(f"{k}={final[k]}" for k in ("collision", "success", "timeout",
-                                                                   "time_to_cross", "braking_time",
-                                                                   "waiting_time") if k in final))
+        print("outcome: " + ", ".join(f"{k}={final[k]}" for k in EPISODE_METRICS if k in final))
         if args.export or args.gif:
             from .render import belief_frames, render_episode
 
