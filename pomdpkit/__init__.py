@@ -17,6 +17,7 @@ from .distributions import (
 )
 from .environment import Environment, POMDPEnvironment, as_environment
 from .evaluate import EpisodeRecord, Evaluation, episode_seeds, evaluate
+from .imm import IMM, IMMState, KalmanFilter, constant_acceleration_dynamics, constant_velocity_dynamics
 from .policies import FunctionPolicy, Policy, RandomPolicy, RandomSolver
 from .problem import POMDP, MissingMethodError, Step, as_step
 from .registry import UnknownNameError, make_env, make_problem, make_solver
@@ -40,4 +41,5 @@ __all__ = [
     "History", "simulate", "EpisodeRecord", "Evaluation", "evaluate", "episode_seeds",
     "make_problem", "make_solver", "make_env", "UnknownNameError",
     "check", "CheckError", "CheckReport",
+    "KalmanFilter", "IMM", "IMMState", "constant_velocity_dynamics", "constant_acceleration_dynamics",
 ]
