@@ -168,3 +168,22 @@ def test_cli_rejects_bad_settings_before_running_anything(tmp_path, capsys):
     assert code == 2
     assert "Did you mean 'tree_queries'?" in capsys.readouterr().err
     assert not (tmp_path / "tables.jsonl").exists()
+
+
+def drawn_errors(settings, task):
+    """Prediction-error sums drawn from the seed, in the fidelity experiment's record format."""
+    rng = np.random.default_rng(task.seed)
+    count = rng.integers(50, 100, size=3)
+    return {"horizons": [1, 2, 3], "error_sum": (count * [0.1, 0.2, 0.4] * rng.uniform(0.5, 1.5)).tolist(),
+            "count": count.tolist(), "dt": 0.25, "tracked_cars": 5}
+
+
+def test_fidelity_report_pools_error_sums_over_episodes(tmp_path):
+    records = run_experiment(EXPERIMENTS["fidelity"], 3, tmp_path, SerialExecutor(), episode=drawn_errors,
+                             progress=False)
+    paths = write_report(EXPERIMENTS["fidelity"], records, tmp_path)
+    waiting = [r for r in records if r["ego"] == "wait"]
+    pooled = sum(r["error_sum"][2] for r in waiting) / sum(r["count"][2] for r in waiting)
+    row = next(line for line in paths[0].read_text().splitlines() if line.startswith("| 3 | 0.75 |"))
+    assert f"| {pooled:.3f} | {sum(r['count'][2] for r in waiting)} |" in row
+    assert paths[1].read_bytes()[:4] == b"\x89PNG"

@@ -79,7 +79,7 @@ class Experiment:
     seed_by: tuple = ("turn", "density")
 
 
-def _cell(policy: str, turn: str = "right", density: float = 0.2, **swept: float) -> dict:
+def _cell(policy: str, turn: str = "right", density: float = 0.2, **swept: Any) -> dict:
     if policy == "ttc":
         swept.setdefault("threshold", paper.TTC_THRESHOLD)
     return {"policy": policy, "turn": turn, "density": density, **swept}
@@ -99,7 +99,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
                [_cell(p, density=d) for d in DENSITIES for p in ("pomcp", "ttc")],
                metrics=("success_rate", "time_to_cross", "braking_time", "waiting_time")),
     Experiment("fidelity", "Prediction error of the planning model against SUMO by horizon (paper: 2.15 m at "
-               "10 steps)", [{"turn": "right", "density": 0.2}], metrics=(), episodes=20),
+               "10 steps), the ego waiting or crossing by TTC", [{"ego": "wait", "turn": "right", "density": 0.2},
+                                                                 _cell("ttc", ego="ttc")], metrics=(), episodes=20),
 )}
 
 
@@ -186,7 +187,9 @@ def run_task(settings: Mapping[str, Any], task: EpisodeTask) -> dict:
 def fidelity_episode(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -> dict:
     from .fidelity import prediction_errors
 
-    return prediction_errors(env, make_problem(task.params, settings["problem"]), task.seed)
+    problem = make_problem(task.params, settings["problem"])
+    policy = make_policy(task.params, problem, settings["planner"], task.seed) if "policy" in task.params else None
+    return prediction_errors(env, problem, task.seed, policy=policy)
 
 
 # --- running and reporting --------------------------------------------------------------------------------

@@ -1,9 +1,10 @@
 """How well the planning model predicts SUMO's traffic: mean position error against the prediction horizon.
 
-The paper (Sec. VI) reports 2.15 m ten steps (2.5 s) ahead. One measurement episode: the ego waits on the stop
-line (it brakes every step, so it never enters the junction and the traffic ignores it) while SUMO's traffic
-flows until the timeout. The planner's own belief updater tracks every observed car (an IMM per car, from the
-noisy observations). From every frame t and every track, the model's mean dynamics predict the car k = 1..H steps
+The paper (Sec. VI) reports 2.15 m ten steps (2.5 s) ahead. One measurement episode: SUMO's traffic flows
+while the ego either waits on the stop line until the timeout (``policy=None``: it brakes every step, never enters
+the junction, and the traffic ignores it) or drives by a policy (e.g. TTC: then cars brake for it, the
+interactions the planner faces). The planner's own belief updater tracks every observed car (an IMM per car, from
+the noisy observations). From every frame t and every track, the model's mean dynamics predict the car k = 1..H steps
 ahead: k IMM predictions (mixing, each mode's prediction, mode probabilities p^T mu) and the combined mean. The
 error is the distance between that predicted centre and the car's true centre in SUMO at frame t + k, counted
 when the car is still in the network then.
@@ -28,8 +29,9 @@ def true_centres(export: dict) -> dict[str, dict[int, tuple[float, float]]]:
             for car, track in export["cars"].items()}
 
 
-def prediction_errors(env: Any, problem: Any, seed: int, horizon: int = HORIZON) -> dict:
-    """One measurement episode in the SUMO world ``env`` (reset with ``seed``) under ``problem``'s model.
+def prediction_errors(env: Any, problem: Any, seed: int, horizon: int = HORIZON, policy: Any = None) -> dict:
+    """One measurement episode in the SUMO world ``env`` (reset with ``seed``) under ``problem``'s model, the ego
+    holding on the stop line or driven by ``policy`` (on the tracked belief).
 
     Returns ``{"horizons": [1..H], "error_sum": [...], "count": [...], "dt": dt, "tracked_cars": n}``: per
     horizon k the sum of the position errors (m) and the number of predictions, so episodes pool exactly.
@@ -40,10 +42,13 @@ def prediction_errors(env: Any, problem: Any, seed: int, horizon: int = HORIZON)
     updater.seed(np.random.default_rng(seed))
     belief = updater.initialize(env.reset(seed))
     beliefs = [belief]
+    if policy is not None:
+        policy.reset()
     done = False
     while not done:
-        observation, _, done, _ = env.step(HOLD)
-        belief = updater.update(belief, HOLD, observation)
+        action = HOLD if policy is None else policy.action(belief)
+        observation, _, done, _ = env.step(action)
+        belief = updater.update(belief, action, observation)
         beliefs.append(belief)
     truth = true_centres(env.export())
     imm = problem.imm()

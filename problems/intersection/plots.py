@@ -10,7 +10,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from . import paper
-from .tables import METRICS, POLICY_NAMES, fidelity_summary, summarize
+from .tables import METRICS, POLICY_NAMES, fidelity_summary, group, summarize
 
 COLOURS = {"pomcp": "black", "ttc": "tab:blue", "random": "tab:red"}
 PAPER_STYLE = {"linestyle": "--", "linewidth": 1.2, "alpha": 0.7}
@@ -129,8 +129,9 @@ def plot_fidelity(records: Sequence[Mapping], path: Path) -> Path:
     """Mean position-prediction error (m) against the horizon (s), with the paper's 2.15 m at 2.5 s."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
-    rows = fidelity_summary(records)
-    ax.plot([r[1] for r in rows], [r[2] for r in rows], marker=".", color="black", label="ours")
+    for (ego,), rs in sorted(group(records, ("ego",)).items()):
+        rows = fidelity_summary(rs)
+        ax.plot([r[1] for r in rows], [r[2] for r in rows], marker=".", label=f"ours, ego {ego}")
     published = paper.PREDICTION_ERROR
     ax.plot([published["horizon_s"]], [published["mean_position_error_m"]], "o", color="tab:orange",
             label="paper (10 steps)")

@@ -189,11 +189,19 @@ def fidelity_summary(records: Sequence[Mapping]) -> list[tuple[int, float, float
 
 
 def _fidelity_table(records: Sequence[Mapping]) -> str:
+    """One row per horizon, one error column per ego behaviour (waiting, crossing by TTC)."""
     published = paper.PREDICTION_ERROR
-    rows = [[str(k), f"{t:.2f}", f"{e:.3f}", str(n),
-             f"{published['mean_position_error_m']:g}" if k == published["horizon_steps"] else ""]
-            for k, t, e, n in fidelity_summary(records)]
-    return markdown_table(["horizon (steps)", "horizon (s)", "mean position error (m)", "predictions", "paper"], rows)
+    by_ego = {ego: fidelity_summary(rs) for (ego,), rs in sorted(group(records, ("ego",)).items())}
+    header = ["horizon (steps)", "horizon (s)"]
+    for ego in by_ego:
+        header += [f"mean position error (m), ego {ego}", f"predictions, ego {ego}"]
+    rows = []
+    for i, (k, t, _, _) in enumerate(next(iter(by_ego.values()))):
+        row = [str(k), f"{t:.2f}"]
+        for summary in by_ego.values():
+            row += [f"{summary[i][2]:.3f}", str(summary[i][3])]
+        rows.append(row + [f"{published['mean_position_error_m']:g}" if k == published["horizon_steps"] else ""])
+    return markdown_table([*header, "paper"], rows)
 
 
 def report_markdown(experiment, records: Sequence[Mapping]) -> str:
