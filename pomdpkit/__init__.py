@@ -17,10 +17,13 @@ from .distributions import (
 )
 from .environment import Environment, POMDPEnvironment, as_environment
 from .evaluate import EpisodeRecord, Evaluation, episode_seeds, evaluate
+from .executors import SerialExecutor, TaskError, make_executor, map_unordered
 from .imm import IMM, IMMState, KalmanFilter, constant_acceleration_dynamics, constant_velocity_dynamics
 from .policies import FunctionPolicy, Policy, RandomPolicy, RandomSolver
 from .problem import POMDP, MissingMethodError, Step, as_step
+from .progress import Progress
 from .registry import UnknownNameError, make_env, make_problem, make_solver
+from .results import ResultsFile, ResultsFileError, derive_seed, plan_tasks, read_records, run_episodes
 from .simulate import History, simulate
 from .updaters import (
     BeliefCollapseError,
@@ -41,5 +44,7 @@ __all__ = [
     "History", "simulate", "EpisodeRecord", "Evaluation", "evaluate", "episode_seeds",
     "make_problem", "make_solver", "make_env", "UnknownNameError",
     "check", "CheckError", "CheckReport",
+    "make_executor", "SerialExecutor", "map_unordered", "TaskError", "Progress",
+    "ResultsFile", "ResultsFileError", "run_episodes", "plan_tasks", "derive_seed", "read_records",
     "KalmanFilter", "IMM", "IMMState", "constant_velocity_dynamics", "constant_acceleration_dynamics",
 ]
