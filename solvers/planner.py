@@ -115,7 +115,7 @@ class OnlinePlanner(Policy):
         """Plan from ``belief``; ``info`` holds ``queries``, ``search_time`` and ``cpu_time`` (s), ``max_depth`` and
         ``actions`` (``{"action", "n", "q"}`` per root action); see the subclass for more."""
         solver = self.solver
-        start, cpu_start = time.perf_counter(), time.process_time()
+        start, cpu_start = time.perf_counter(), time.thread_time()
         deadline = start + solver.max_time if math.isfinite(solver.max_time) else None
         try:
             root_actions, queries, max_depth, extra = self._search(belief, solver.tree_queries, deadline)
@@ -136,7 +136,7 @@ class OnlinePlanner(Policy):
         info = {
             "queries": queries,
             "search_time": time.perf_counter() - start,
-            "cpu_time": time.process_time() - cpu_start,
+            "cpu_time": time.thread_time() - cpu_start,
             "max_depth": max_depth,
             "actions": [{"action": a, "n": n, "q": q} for a, n, q in root_actions],
         }

@@ -1,0 +1,193 @@
+"""Solver benchmarks: speed (tree queries per CPU-second) and returns, with pomdp_py measured in the same run.
+
+Sections (``--sections``, comma separated, default all), each printing JSON lines with a ``"bench"`` key:
+
+- ``speed``: POMCP (numba and python backends) on Tiger and Crying Baby at 1000 and 10000 queries per decision,
+  plus POMCP-DPW and rollout-only (python) at 1000: median search CPU time per decision, queries per CPU-second,
+  and the mean discounted return of the same closed-loop episodes. Tiger uses the peer's settings (depth 20,
+  c 50, one prior visit per action as pomdp_py's ``num_visits_init=1``, random rollouts, 20-step episodes).
+- ``peer``: ``/work/shared/peers/pomdp_py_bench.py`` (POMCP on pomdp_py's bundled Tiger, same settings) run as a
+  subprocess at 1000 and 10000 simulations, then ``"bench": "ratio"`` lines: our queries per CPU-second over its.
+  Skipped with a note when pomdp_py is not importable.
+- ``tiger``: POMCP's mean discounted return over ``--tiger-episodes`` (default 1000) 100-step episodes against the
+  optimal value 19.37 (0.95^100 < 0.006, so truncation is negligible).
+- ``crying-baby``: POMCP against the random and the always-feed policies (100-step episodes, discount 0.9).
+- ``light-dark``: rollout-only, POMCP and POMCP-DPW with 95 % CIs beside the POMCPOW paper's numbers
+  (Sunberg & Kochenderfer 2018, 1000 runs).
+
+Run: ``python benchmarks/solvers.py`` (all, tens of minutes on 2 cores); ``--quick`` for a smoke run of a minute.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import pathlib
+import statistics
+import subprocess
+import sys
+import time
+
+import pomdpkit
+from pomdpkit.problems.crying_baby import CryingBaby
+from pomdpkit.problems.light_dark import LightDark1D
+from pomdpkit.problems.tiger import Tiger
+from pomdpkit.solvers import DPWSolver, POMCPSolver, RolloutSolver
+
+PEER = pathlib.Path("/work/shared/peers/pomdp_py_bench.py")
+TIGER_OPTIMUM = 19.37
+PEER_SETTINGS = dict(depth=20, exploration_constant=50.0, init_n=1)  # pomdp_py_bench.py's Tiger settings
+TIGER_SETTINGS = dict(depth=30, exploration_constant=30.0, rollout=0.0)  # the return section's POMCP
+CRYING_BABY_SETTINGS = dict(depth=30, exploration_constant=10.0, rollout=0.0)
+LIGHT_DARK_SETTINGS = dict(depth=20, exploration_constant=100.0)
+LIGHT_DARK_PAPER = {"POMCP": -7.10, "POMCP-DPW": -7.26, "QMDP": -6.37, "POMCPOW": 56.11}
+
+
+def emit(**fields) -> None:
+    print(json.dumps(fields), flush=True)
+
+
+def summary(evaluation: pomdpkit.Evaluation) -> dict:
+    lo, hi = evaluation.ci95
+    return {"mean_discounted_return": round(evaluation.mean, 3), "stderr": round(evaluation.stderr, 3),
+            "ci95": [round(lo, 3), round(hi, 3)], "episodes": len(evaluation.records)}
+
+
+def timed_episodes(problem, solver, episodes: int, max_steps: int, seed: int = 1) -> tuple[list[float], dict]:
+    """Closed-loop episodes; returns the search CPU time of every decision and the return summary."""
+    planner = solver.solve(problem)
+    cpu: list[float] = []
+    returns = []
+    for i, episode_seed in enumerate(pomdpkit.episode_seeds(seed, episodes)):
+        h = pomdpkit.simulate(problem, planner, max_steps=max_steps, seed=episode_seed, keep_beliefs=False)
+        cpu.extend(info["cpu_time"] for info in h.action_infos)
+        returns.append(pomdpkit.EpisodeRecord(i, episode_seed, h.discounted_return, h.undiscounted_return, h.steps))
+    return cpu, summary(pomdpkit.Evaluation(tuple(returns))) | {"backend": getattr(planner, "backend", "python")}
+
+
+def speed_case(problem_name: str, problem, solver_name: str, solver, episodes: int) -> float:
+    """Time ``episodes`` 20-step episodes of ``solver``; print one line; return queries per CPU-second."""
+    cpu, result = timed_episodes(problem, solver, episodes, max_steps=20)
+    median = statistics.median(cpu)
+    rate = solver.tree_queries / median
+    emit(bench="speed", problem=problem_name, solver=solver_name, queries=solver.tree_queries,
+         queries_per_cpu_s=round(rate), median_decision_cpu_s=round(median, 6), decisions=len(cpu), max_steps=20,
+         depth=solver.depth, **result)
+    return rate
+
+
+def speed(args) -> dict:
+    """Queries per CPU-second of every case; returns Tiger POMCP's by (backend, queries) for the peer ratio.
+
+    The python backend runs fewer episodes (about 2000 decisions' worth of 1000-query searches in all)."""
+    tiger_rates = {}
+    cases = [("tiger", Tiger(), PEER_SETTINGS), ("crying-baby", CryingBaby(), CRYING_BABY_SETTINGS)]
+    for name, problem, settings in cases:
+        for queries in (1000, 10000):
+            for backend in ("numba", "python"):
+                episodes = args.episodes if backend == "numba" else max(1, args.episodes // (4 * queries // 1000))
+                solver = POMCPSolver(tree_queries=queries, backend=backend, seed=0, **settings)
+                rate = speed_case(name, problem, "pomcp", solver, episodes)
+                if name == "tiger":
+                    tiger_rates[(backend, queries)] = rate
+        few = max(1, args.episodes // 4)
+        speed_case(name, problem, "pomcp-dpw", DPWSolver(tree_queries=1000, seed=0, **settings), few)
+        rollout = {k: v for k, v in settings.items() if k in ("depth", "rollout")}
+        speed_case(name, problem, "rollout", RolloutSolver(tree_queries=1000, seed=0, **rollout), few)
+    return tiger_rates
+
+
+def peer(args, tiger_rates: dict) -> None:
+    if not PEER.exists() or importlib.util.find_spec("pomdp_py") is None:
+        emit(bench="peer", skipped=f"pomdp_py or {PEER} not available: pip install pomdp-py to compare")
+        return
+    for queries in (1000, 10000):
+        out = subprocess.run([sys.executable, str(PEER), "--sims", str(queries), "--decisions", str(args.decisions),
+                              "--problems", "tiger"], capture_output=True, text=True, check=True)
+        line = json.loads(out.stdout.strip().splitlines()[-1])
+        peer_rate = line["num_sims"] / line["median_plan_cpu_s"]
+        emit(bench="peer", **line, sims_per_cpu_s=round(peer_rate))
+        for backend in ("numba", "python"):
+            ours = tiger_rates.get((backend, queries))
+            if ours is not None:
+                emit(bench="ratio", problem="tiger", queries=queries, backend=backend, ours_per_cpu_s=round(ours),
+                     peer_per_cpu_s=round(peer_rate), ratio=round(ours / peer_rate, 2))
+
+
+def tiger(args) -> None:
+    problem = Tiger()
+    for queries in args.tiger_queries:
+        solver = POMCPSolver(tree_queries=queries, seed=0, **TIGER_SETTINGS)
+        start = time.process_time()
+        evaluation = pomdpkit.evaluate(problem, solver.solve(problem), episodes=args.tiger_episodes, max_steps=100,
+                                       seed=1)
+        s = summary(evaluation)
+        emit(bench="tiger-return", queries=queries, settings=TIGER_SETTINGS, optimum=TIGER_OPTIMUM,
+             gap=round(TIGER_OPTIMUM - s["mean_discounted_return"], 3), max_steps=100,
+             cpu_s=round(time.process_time() - start, 1), **s)
+
+
+def crying_baby(args) -> None:
+    problem = CryingBaby()
+    policies = {
+        "random": pomdpkit.RandomSolver(seed=0).solve(problem),
+        "always-feed": pomdpkit.FunctionPolicy(lambda belief: "feed"),
+        "pomcp": POMCPSolver(tree_queries=1000, seed=0, **CRYING_BABY_SETTINGS).solve(problem),
+    }
+    results = {}
+    for name, policy in policies.items():
+        results[name] = pomdpkit.evaluate(problem, policy, episodes=args.episodes * 2, max_steps=100, seed=1)
+        emit(bench="crying-baby-return", policy=name, queries=1000 if name == "pomcp" else None, **summary(
+            results[name]))
+    for baseline in ("random", "always-feed"):
+        diff = results["pomcp"].mean - results[baseline].mean
+        se = (results["pomcp"].stderr ** 2 + results[baseline].stderr ** 2) ** 0.5
+        emit(bench="crying-baby-margin", over=baseline, difference=round(diff, 3), z=round(diff / se, 1))
+
+
+def light_dark(args) -> None:
+    problem = LightDark1D()
+    solvers = {
+        "rollout": RolloutSolver(depth=LIGHT_DARK_SETTINGS["depth"], tree_queries=args.light_dark_queries, seed=0),
+        "POMCP": POMCPSolver(tree_queries=args.light_dark_queries, seed=0, **LIGHT_DARK_SETTINGS),
+        "POMCP-DPW": DPWSolver(tree_queries=args.light_dark_queries, seed=0, k_observation=4.0,
+                               alpha_observation=0.2, **LIGHT_DARK_SETTINGS),
+    }
+    for name, solver in solvers.items():
+        start = time.process_time()
+        evaluation = pomdpkit.evaluate(problem, solver.solve(problem), episodes=args.light_dark_episodes,
+                                       max_steps=100, seed=1)
+        emit(bench="light-dark-return", solver=name, queries=args.light_dark_queries,
+             paper_value=LIGHT_DARK_PAPER.get(name), paper_reference=LIGHT_DARK_PAPER,
+             cpu_s=round(time.process_time() - start, 1), **summary(evaluation))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sections", default="speed,peer,tiger,crying-baby,light-dark")
+    parser.add_argument("--episodes", type=int, default=100, help="episodes per speed case and crying baby / 2")
+    parser.add_argument("--decisions", type=int, default=20, help="decisions the peer times")
+    parser.add_argument("--tiger-episodes", type=int, default=1000)
+    parser.add_argument("--tiger-queries", type=lambda s: [int(x) for x in s.split(",")], default=[2000])
+    parser.add_argument("--light-dark-episodes", type=int, default=200)
+    parser.add_argument("--light-dark-queries", type=int, default=1000)
+    parser.add_argument("--quick", action="store_true", help="tiny numbers of episodes: a smoke run")
+    args = parser.parse_args()
+    if args.quick:
+        args.episodes, args.decisions, args.tiger_episodes, args.light_dark_episodes = 4, 5, 10, 5
+        args.tiger_queries, args.light_dark_queries = [500], 200
+    sections = set(args.sections.split(","))
+    tiger_rates = speed(args) if "speed" in sections or "peer" in sections else {}
+    if "peer" in sections:
+        peer(args, tiger_rates)
+    if "tiger" in sections:
+        tiger(args)
+    if "crying-baby" in sections:
+        crying_baby(args)
+    if "light-dark" in sections:
+        light_dark(args)
+
+
+if __name__ == "__main__":
+    main()
