@@ -15,6 +15,10 @@ from .policies import (
     TTCPolicy,
     TTCRolloutEstimator,
     TTCRolloutPolicy,
+    YieldingParameters,
+    YieldingRolloutEstimator,
+    YieldingRolloutPolicy,
+    improved_planner,
     paper_planner,
 )
 from .state import TJunctionState
@@ -23,5 +27,9 @@ __all__ = [
     "TJunction", "InitialScene", "TJunctionState", "MotionModel", "SensorModel",
     "TJunctionBelief", "TJunctionUpdater",
     "TTCPolicy", "TTCRolloutPolicy", "TTCRolloutEstimator", "IDMParameters", "RandomRolloutPolicy",
-    "RandomTJunctionPolicy", "paper_planner",
+    "RandomTJunctionPolicy", "paper_planner", "improved_planner", "YieldingParameters", "YieldingRolloutPolicy",
+    "YieldingRolloutEstimator", "PLANNER_PRESETS",
 ]
+
+PLANNER_PRESETS = {"paper": paper_planner, "improved": improved_planner}
+"""The POMCP-DPW configurations, by name (the experiments' planner setting ``preset``)."""

@@ -144,12 +144,17 @@ def make_problem(params: Mapping[str, Any], problem_overrides: Mapping[str, Any]
 
 
 def make_policy(params: Mapping[str, Any], problem: Any, planner_overrides: Mapping[str, Any], seed: int):
-    """The cell's policy on ``problem``: POMCP-DPW (``paper_planner``), TTC (the cell's threshold) or random."""
-    from . import RandomTJunctionPolicy, TTCPolicy, paper_planner
+    """The cell's policy on ``problem``: POMCP-DPW (``paper_planner``, or ``improved_planner`` with the planner
+    setting ``preset="improved"``), TTC (the cell's threshold) or random."""
+    from . import PLANNER_PRESETS, RandomTJunctionPolicy, TTCPolicy
 
     policy = params["policy"]
     if policy == "pomcp":
-        return paper_planner(problem, seed=seed, **planner_overrides)
+        overrides = dict(planner_overrides)
+        preset = overrides.pop("preset", "paper")
+        if preset not in PLANNER_PRESETS:
+            raise ValueError(f"planner preset must be one of {sorted(PLANNER_PRESETS)}, got {preset!r}")
+        return PLANNER_PRESETS[preset](problem, seed=seed, **overrides)
     if policy == "ttc":
         return TTCPolicy(problem, threshold=params["threshold"])
     if policy == "random":

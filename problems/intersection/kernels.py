@@ -308,3 +308,108 @@ def sample_state(header, means, factors, cumulative, noise):
             out[base + r] = total
         out[base + MODE] = mode
     return out
+
+
+# --- the yielding rollout: gap acceptance at the stop line, IDM car-following on the path ahead -----------------
+# Its constants travel as a third small vector, the *yielding policy* (:func:`pack_yielding`).
+Y_THRESHOLD, Y_STOP_LINE_S, Y_CONFLICT_S, Y_MAX_ACCELERATION, Y_DESIRED_SPEED, Y_DELTA = 0, 1, 2, 3, 4, 5
+Y_HEADWAY, Y_MIN_GAP, Y_COMFORT_DECELERATION, Y_LOOKAHEAD, Y_CLEARANCE, Y_TAIL = 6, 7, 8, 9, 10, 11
+N_YIELDING = 12
+
+
+def pack_yielding(threshold: float, stop_line_s: float, conflict_s: float, max_acceleration: float,
+                  desired_speed: float, delta: float, headway: float, min_gap: float, comfort_deceleration: float,
+                  lookahead: float, clearance: float, tail: bool) -> np.ndarray:
+    """The yielding rule's vector (``policies.YieldingRolloutEstimator`` documents each value; m, s, m/s^2)."""
+    return np.array([threshold, stop_line_s, conflict_s, max_acceleration, desired_speed, delta, headway, min_gap,
+                     comfort_deceleration, lookahead, clearance, 1.0 if tail else 0.0])
+
+
+@njit(cache=True)
+def path_obstacle(state, model, policy):
+    """(gap, speed): arc length (m) from the ego's front bumper to the first point of its path ahead (within the
+    lookahead, 1 m steps) that lies within ``clearance`` of a car's centre line, and that car's speed along the
+    path there (m/s, >= 0); (inf, 0) when the path ahead is clear."""
+    n = (state.shape[0] - HEADER) // CAR_FIELDS
+    path = _path(model)
+    s_front, lookahead, clearance = state[EGO_S], policy[Y_LOOKAHEAD], policy[Y_CLEARANCE]
+    half = model[CAR_HALF_LENGTH]
+    fx, fy, _ = path_pose(path, s_front)
+    best_gap, best_speed = np.inf, 0.0
+    for i in range(n):
+        base = HEADER + CAR_FIELDS * i
+        x, vx, y, vy = state[base], state[base + 1], state[base + 3], state[base + 4]
+        if math.hypot(x - fx, y - fy) > lookahead + half + clearance:
+            continue
+        speed = math.hypot(vx, vy)
+        ux, uy = (vx / speed, vy / speed) if speed > 0.1 else (1.0, 0.0)  # a stopped car lies along its lane
+        k = 0.0
+        while k <= lookahead and k < best_gap:
+            px, py, theta = path_pose(path, s_front + k)
+            along = min(max((px - x) * ux + (py - y) * uy, -half), half)
+            if math.hypot(px - x - along * ux, py - y - along * uy) < clearance:
+                best_gap = k
+                best_speed = max(vx * math.sin(theta) + vy * math.cos(theta), 0.0)
+                break
+            k += 1.0
+    return best_gap, best_speed
+
+
+@njit(cache=True)
+def idm_following(v, gap, leader_speed, policy):
+    """The IDM's acceleration (m/s^2) at speed ``v`` behind a leader ``gap`` m ahead moving at ``leader_speed``
+    (gap inf: free road)."""
+    free = 1.0 - (v / policy[Y_DESIRED_SPEED]) ** policy[Y_DELTA]
+    if gap == np.inf:
+        return policy[Y_MAX_ACCELERATION] * free
+    a, b = policy[Y_MAX_ACCELERATION], policy[Y_COMFORT_DECELERATION]
+    desired = policy[Y_MIN_GAP] + max(v * policy[Y_HEADWAY] + v * (v - leader_speed) / (2.0 * math.sqrt(a * b)), 0.0)
+    return a * (free - (desired / max(gap, 0.01)) ** 2)
+
+
+@njit(cache=True)
+def yielding_action(state, model, policy):
+    """Action index of the yielding rule: on the stop line, wait while a car's TTC is within the threshold;
+    past it, drive the IDM behind the first car on the path ahead (free road if none).
+
+    Past the stop line the ego is in the junction, where the priority drivers yield to it (SUMO's junction
+    model, and people): stopping there makes them brake and wait for it. The rule therefore commits once it
+    has crossed the line, and a planner using it values any creep over the line as a commitment to cross.
+    ``Y_CONFLICT_S`` (where the ego could first touch a near-lane car) is used by the tests only."""
+    s, v = state[EGO_S], state[EGO_V]
+    if s <= policy[Y_STOP_LINE_S] + 1e-9 and min_time_to_collision(state, model) <= policy[Y_THRESHOLD]:
+        return nearest_action(0.0, model) if v <= 0.0 else 0
+    gap, leader_speed = path_obstacle(state, model, policy)
+    return nearest_action(idm_following(v, gap, leader_speed, policy), model)
+
+
+@njit(cache=True)
+def free_road_tail(s, v, weight, model, policy):
+    """Discounted return (from weight ``weight``) of driving the quantized free-road IDM from (s, v) alone
+    until the ego crosses: the leaf value beyond the rollout's horizon, without the other cars."""
+    total = 0.0
+    for _ in range(400):
+        k = nearest_action(idm_following(v, np.inf, 0.0, policy), model)
+        s, v = advance_ego(s, v, model[ACCELERATION_VALUES + k], model[DT], model[MAX_SPEED])
+        if s >= model[PATH_LENGTH]:
+            return total + weight * (model[ACTION_COSTS + k] + model[GOAL_REWARD])
+        total += weight * model[ACTION_COSTS + k]
+        weight *= model[DISCOUNT]
+    return total
+
+
+@njit(cache=True)
+def yielding_rollout(state, depth, noise, model, policy):
+    """Discounted return of the yielding rule from ``state`` for at most ``depth`` steps or until terminal, plus
+    (when the policy's tail flag is set and the ego is still running) the free-road tail beyond; ``noise``
+    (depth, n, TRANSITION_NOISE)."""
+    total, weight = 0.0, 1.0
+    for t in range(depth):
+        if state[STATUS] != RUNNING:
+            break
+        state, reward = transition(state, yielding_action(state, model, policy), noise[t], model)
+        total += weight * reward
+        weight *= model[DISCOUNT]
+    if policy[Y_TAIL] > 0.0 and state[STATUS] == RUNNING:
+        total += free_road_tail(state[EGO_S], state[EGO_V], weight, model, policy)
+    return total

@@ -174,6 +174,156 @@ class RandomTJunctionPolicy(RandomPolicy):
         self.updater = problem.default_updater()
 
 
+def conflict_s(problem) -> float:
+    """Arc length (m) of the ego's front bumper where the ego could first touch a car in the near (eastbound)
+    lane: the front reaches that lane's car body (lane centre - car width / 2), less half the collision margin
+    and 0.5 m for the front corner on the turn."""
+    g = problem.geometry
+    edge = g.eastbound_y - g.car_width / 2 - problem.collision_margin / 2 - 0.5
+    s = np.linspace(problem.stop_line_s, problem.path.length, 2001)
+    _, y, _ = problem.path.pose(s)
+    return float(s[np.argmax(y >= edge)])
+
+
+@attrs.frozen
+class YieldingParameters:
+    """The yielding rollout rule (``YieldingRolloutPolicy``): the TTC gap acceptance of the paper's rule, but
+    re-checked at every step before the conflict area instead of committing once the ego moves, and an IDM that
+    follows the first car on the ego's path ahead instead of a free-road IDM.
+
+    - ``threshold`` (s): a car with TTC at most this is a conflict (the paper's 4.5 s);
+    - ``max_acceleration`` a, ``desired_speed`` v0, ``delta``: the free-road IDM of ``IDMParameters``;
+    - ``headway`` T (s), ``min_gap`` s0 (m), ``comfort_deceleration`` b (m/s^2): the IDM's car-following terms,
+      those of the SUMO drivers (``sumo_env.DriverParameters``);
+    - ``lookahead`` (m): how far along its path the ego looks for a car in its way; ``clearance`` (m): a path
+      point closer than this to a car's centre line (its centre +- half a car length along its heading) is
+      blocked (car width 1.8 m plus a 0.2 m buffer);
+    - ``tail``: whether the rollout's value includes the free-road return beyond its horizon (the goal reward,
+      which the search depth cannot reach from rest on the left turn).
+    """
+
+    threshold: float = attrs.field(default=4.5, validator=attrs.validators.gt(0))
+    max_acceleration: float = attrs.field(default=2.0, validator=attrs.validators.gt(0))
+    desired_speed: float = attrs.field(default=13.88, validator=attrs.validators.gt(0))
+    delta: float = attrs.field(default=4.0, validator=attrs.validators.gt(0))
+    headway: float = attrs.field(default=1.0, validator=attrs.validators.ge(0))
+    min_gap: float = attrs.field(default=2.0, validator=attrs.validators.ge(0))
+    comfort_deceleration: float = attrs.field(default=3.0, validator=attrs.validators.gt(0))
+    lookahead: float = attrs.field(default=30.0, validator=attrs.validators.gt(0))
+    clearance: float = attrs.field(default=2.0, validator=attrs.validators.gt(0))
+    tail: bool = True
+
+    def pack(self, problem) -> np.ndarray:
+        from . import kernels
+
+        return kernels.pack_yielding(self.threshold, problem.stop_line_s, conflict_s(problem), self.max_acceleration,
+                                     self.desired_speed, self.delta, self.headway, self.min_gap,
+                                     self.comfort_deceleration, self.lookahead, self.clearance, self.tail)
+
+
+class YieldingRolloutPolicy:
+    """The yielding rule (:class:`YieldingParameters`) on planner states: ``action(state, rng)`` (m/s^2)."""
+
+    def __init__(self, problem, parameters: YieldingParameters | None = None):
+        from . import kernels  # needs numba
+
+        self.problem = problem
+        self.parameters = parameters or YieldingParameters()
+        self._action = kernels.yielding_action
+        self._model = kernels.pack_model(problem)
+        self._policy = self.parameters.pack(problem)
+
+    def action(self, state, rng: np.random.Generator | None = None) -> float:
+        return ACCELERATIONS[self._action(state.vector, self._model, self._policy)]
+
+
+class YieldingRolloutEstimator:
+    """Leaf value of a yielding rollout, compiled: ``estimate(state, depth_remaining, rng)`` is the discounted
+    return of :class:`YieldingRolloutPolicy` for min(``depth_remaining``, ``rollout_steps``) steps (or until
+    terminal), plus, with ``parameters.tail``, the free-road return from there to the goal."""
+
+    def __init__(self, problem, parameters: YieldingParameters | None = None, rollout_steps: int = 15):
+        from . import kernels
+
+        if rollout_steps < 1:
+            raise ValueError(f"rollout_steps must be >= 1, got {rollout_steps}")
+        self.problem = problem
+        self.parameters = parameters or YieldingParameters()
+        self.rollout_steps = int(rollout_steps)
+        self._rollout = kernels.yielding_rollout
+        self._model = kernels.pack_model(problem)
+        self._policy = self.parameters.pack(problem)
+
+    def __call__(self, state, depth_remaining: int, rng: np.random.Generator) -> float:
+        vector = state.vector
+        if depth_remaining <= 0 or vector[STATUS] != RUNNING:
+            return 0.0
+        steps = min(depth_remaining, self.rollout_steps)
+        n = (vector.shape[0] - HEADER) // CAR_FIELDS
+        noise = rng.standard_normal((steps, n, TRANSITION_NOISE))
+        return self._rollout(vector, steps, noise, self._model, self._policy)
+
+
+class StopLineYield(Policy):
+    """A planner that may leave the stop line only when no car's TTC is within ``threshold`` (s).
+
+    The yield rule of an unsignalized junction: the minor-road driver must not enter while that would make a
+    priority driver brake. In SUMO (and in traffic) a driver brakes for an ego that has entered the junction
+    even when a planner's model, in which the cars ignore the ego, predicts that it would pass clear; creeping
+    a few centimetres over the line is enough. So while the ego stands on the stop line and the TTC rule (on the
+    belief's mean, as :class:`TTCPolicy`) says "wait", it waits without searching; otherwise ``planner`` decides.
+    ``action_info`` reports the planner's info, or ``{"ttc": ..., "held": True}`` when it held.
+    """
+
+    def __init__(self, planner, problem, threshold: float = 4.5):
+        self.planner = planner
+        self.problem = problem
+        self.threshold = float(threshold)
+        self._ttc = TTCPolicy(problem, threshold=threshold)
+
+    @property
+    def solver(self):
+        return self.planner.solver
+
+    @property
+    def updater(self):
+        return self.planner.updater
+
+    def reset(self) -> None:
+        self.planner.reset()
+
+    def observe(self, action, observation, belief) -> None:
+        self.planner.observe(action, observation, belief)
+
+    def action_info(self, belief) -> tuple[float, dict]:
+        ego = belief.ego
+        if ego.s <= self.problem.stop_line_s + 1e-9:
+            ttc = self._ttc.min_ttc(belief)
+            if ttc <= self.threshold:
+                return _hold(ego.v), {"ttc": ttc, "held": True}
+        return self.planner.action_info(belief)
+
+
+def improved_planner(problem, seed: int | None = None, stop_line_threshold: float | None = 4.5,
+                     **overrides: Any):
+    """POMCP-DPW beyond the paper (issue 6): the paper's planner (Table II's k, alpha, c, 2000 queries) with
+
+    - the yielding rollout and its free-road tail as the leaf value (``YieldingRolloutEstimator``): the goal,
+      35 m away on the left turn, lies beyond the paper's 15 steps from rest, so without the tail every action
+      had the same value and ties decided;
+    - depth 40, so that every simulation ends in the tail (the search stops at depth without a leaf value);
+    - the stop-line yield rule (:class:`StopLineYield`, ``stop_line_threshold`` s; None: without it).
+
+    Keywords override any POMCP-DPW parameter."""
+    params = dict(depth=40, exploration_constant=20.0, tree_queries=2000, rollout=YieldingRolloutEstimator(problem),
+                  k_observation=4.0, alpha_observation=0.2, seed=seed)
+    params.update(overrides)
+    planner = pomdpkit.make_solver("pomcp-dpw", **params).solve(problem)
+    if stop_line_threshold is None:
+        return planner
+    return StopLineYield(planner, problem, stop_line_threshold)
+
+
 def paper_planner(problem, seed: int | None = None, **overrides: Any):
     """POMCP-DPW with the paper's parameters (Table II) and the compiled TTC rollout; keywords override any."""
     params = dict(depth=15, exploration_constant=20.0, tree_queries=2000, rollout=TTCRolloutEstimator(problem),
