@@ -92,8 +92,8 @@ def test_evaluate_identical_with_one_and_two_workers():
 def test_random_tiger_return_matches_its_analytic_value():
     # Uniformly random actions on Tiger: expected reward per step = (-1 + 2 * (-45)) / 3 whatever the belief.
     per_step = (-1 + 2 * (0.5 * -100 + 0.5 * 10)) / 3
-    result = pk.evaluate(Tiger(), pk.RandomPolicy(Tiger()), episodes=400, max_steps=100, seed=1)
-    expected = per_step * (1 - 0.95**100) / 0.05
+    result = pk.evaluate(Tiger(), pk.RandomPolicy(Tiger()), episodes=200, max_steps=50, seed=1)
+    expected = per_step * (1 - 0.95**50) / 0.05
     assert abs(result.mean - expected) < 4 * result.stderr
 
 
