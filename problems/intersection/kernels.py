@@ -313,16 +313,43 @@ def sample_state(header, means, factors, cumulative, noise):
 # --- the yielding rollout: gap acceptance at the stop line, IDM car-following on the path ahead -----------------
 # Its constants travel as a third small vector, the *yielding policy* (:func:`pack_yielding`).
 Y_THRESHOLD, Y_STOP_LINE_S, Y_CONFLICT_S, Y_MAX_ACCELERATION, Y_DESIRED_SPEED, Y_DELTA = 0, 1, 2, 3, 4, 5
-Y_HEADWAY, Y_MIN_GAP, Y_COMFORT_DECELERATION, Y_LOOKAHEAD, Y_CLEARANCE, Y_TAIL = 6, 7, 8, 9, 10, 11
-N_YIELDING = 12
+Y_HEADWAY, Y_MIN_GAP, Y_COMFORT_DECELERATION, Y_LOOKAHEAD, Y_CLEARANCE, Y_TAIL, Y_LANES = 6, 7, 8, 9, 10, 11, 12
+N_YIELDING = 13
 
 
 def pack_yielding(threshold: float, stop_line_s: float, conflict_s: float, max_acceleration: float,
                   desired_speed: float, delta: float, headway: float, min_gap: float, comfort_deceleration: float,
-                  lookahead: float, clearance: float, tail: bool) -> np.ndarray:
-    """The yielding rule's vector (``policies.YieldingRolloutEstimator`` documents each value; m, s, m/s^2)."""
+                  lookahead: float, clearance: float, tail: bool, conflicting_lanes: int) -> np.ndarray:
+    """The yielding rule's vector (``policies.YieldingParameters`` documents each value; m, s, m/s^2);
+    ``conflicting_lanes``: 1 when only the near (eastbound, y < 0) lane conflicts with the ego's path (the right
+    turn), 2 when both do."""
     return np.array([threshold, stop_line_s, conflict_s, max_acceleration, desired_speed, delta, headway, min_gap,
-                     comfort_deceleration, lookahead, clearance, 1.0 if tail else 0.0])
+                     comfort_deceleration, lookahead, clearance, 1.0 if tail else 0.0, float(conflicting_lanes)])
+
+
+@njit(cache=True)
+def conflicting_time_to_collision(state, model, lanes):
+    """:func:`min_time_to_collision` over the cars of the conflicting lanes only (``lanes`` 1: the near lane,
+    y < 0; 2: both)."""
+    if lanes >= 2.0:
+        return min_time_to_collision(state, model)
+    n = (state.shape[0] - HEADER) // CAR_FIELDS
+    ego_x, _, theta = path_pose(_path(model), state[EGO_S])
+    ego_vx = state[EGO_V] * math.sin(theta)
+    best = np.inf
+    for i in range(n):
+        base = HEADER + CAR_FIELDS * i
+        x, vx, y = state[base], state[base + 1], state[base + 3]
+        if y >= 0.0 or math.hypot(x, y) > model[SENSOR_RANGE]:
+            continue
+        dx = x - ego_x
+        closing = -(vx - ego_vx) if dx > 0.0 else vx - ego_vx
+        if closing <= 0.0:
+            continue
+        ttc = max(abs(dx) - model[CAR_HALF_LENGTH], 0.0) / closing
+        if ttc < best:
+            best = ttc
+    return best
 
 
 @njit(cache=True)
@@ -377,7 +404,8 @@ def yielding_action(state, model, policy):
     has crossed the line, and a planner using it values any creep over the line as a commitment to cross.
     ``Y_CONFLICT_S`` (where the ego could first touch a near-lane car) is used by the tests only."""
     s, v = state[EGO_S], state[EGO_V]
-    if s <= policy[Y_STOP_LINE_S] + 1e-9 and min_time_to_collision(state, model) <= policy[Y_THRESHOLD]:
+    if (s <= policy[Y_STOP_LINE_S] + 1e-9
+            and conflicting_time_to_collision(state, model, policy[Y_LANES]) <= policy[Y_THRESHOLD]):
         return nearest_action(0.0, model) if v <= 0.0 else 0
     gap, leader_speed = path_obstacle(state, model, policy)
     return nearest_action(idm_following(v, gap, leader_speed, policy), model)

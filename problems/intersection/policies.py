@@ -185,6 +185,15 @@ def conflict_s(problem) -> float:
     return float(s[np.argmax(y >= edge)])
 
 
+def conflicting_lanes(problem) -> tuple[bool, bool]:
+    """Whether the ego's path comes close enough to the (near, far) lane for a car there to touch it: within a
+    car width plus the collision margin of the lane's centre line. Left turn (True, True), right (True, False)."""
+    g = problem.geometry
+    _, y, _ = problem.path.pose(np.linspace(0.0, problem.path.length, 2001))
+    reach = g.car_width + problem.collision_margin
+    return (bool(np.min(np.abs(y - g.eastbound_y)) < reach), bool(np.min(np.abs(y - g.westbound_y)) < reach))
+
+
 @attrs.frozen
 class YieldingParameters:
     """The yielding rollout rule (``YieldingRolloutPolicy``): the TTC gap acceptance of the paper's rule, but
@@ -218,7 +227,15 @@ class YieldingParameters:
 
         return kernels.pack_yielding(self.threshold, problem.stop_line_s, conflict_s(problem), self.max_acceleration,
                                      self.desired_speed, self.delta, self.headway, self.min_gap,
-                                     self.comfort_deceleration, self.lookahead, self.clearance, self.tail)
+                                     self.comfort_deceleration, self.lookahead, self.clearance, self.tail,
+                                     _lanes_code(problem))
+
+
+def _lanes_code(problem) -> int:
+    near, far = conflicting_lanes(problem)
+    if not near:
+        raise ValueError("the ego's path must cross or join the near (eastbound) lane")
+    return 2 if far else 1
 
 
 class YieldingRolloutPolicy:
@@ -271,7 +288,8 @@ class StopLineYield(Policy):
     priority driver brake. In SUMO (and in traffic) a driver brakes for an ego that has entered the junction
     even when a planner's model, in which the cars ignore the ego, predicts that it would pass clear; creeping
     a few centimetres over the line is enough. So while the ego stands on the stop line and the TTC rule (on the
-    belief's mean, as :class:`TTCPolicy`) says "wait", it waits without searching; otherwise ``planner`` decides.
+    belief's mean, as :class:`TTCPolicy`, over the cars of the lanes its path crosses or joins: the right turn
+    ignores the far lane) says "wait", it waits without searching; otherwise ``planner`` decides.
     ``action_info`` reports the planner's info, or ``{"ttc": ..., "held": True}`` when it held.
     """
 
@@ -279,7 +297,7 @@ class StopLineYield(Policy):
         self.planner = planner
         self.problem = problem
         self.threshold = float(threshold)
-        self._ttc = TTCPolicy(problem, threshold=threshold)
+        self._lanes = conflicting_lanes(problem)
 
     @property
     def solver(self):
@@ -292,13 +310,29 @@ class StopLineYield(Policy):
     def reset(self) -> None:
         self.planner.reset()
 
+    def seed(self, rng: np.random.Generator) -> None:
+        self.planner.seed(rng)
+
+    def min_ttc(self, belief) -> float:
+        """Minimum TTC (s) over the tracked cars of the lanes the ego's path conflicts with (track means)."""
+        near, far = self._lanes
+        if belief.n_cars == 0:
+            return math.inf
+        mean = belief.mean()
+        keep = np.where(mean[:, 3] < 0.0, near, far)
+        if not keep.any():
+            return math.inf
+        ego_x, ego_vx = _ego_line(self.problem, belief.ego.s, belief.ego.v)
+        ttc = time_to_collision(ego_x, ego_vx, mean[keep, 0], mean[keep, 1], self.problem.geometry.car_length)
+        return float(ttc.min())
+
     def observe(self, action, observation, belief) -> None:
         self.planner.observe(action, observation, belief)
 
     def action_info(self, belief) -> tuple[float, dict]:
         ego = belief.ego
         if ego.s <= self.problem.stop_line_s + 1e-9:
-            ttc = self._ttc.min_ttc(belief)
+            ttc = self.min_ttc(belief)
             if ttc <= self.threshold:
                 return _hold(ego.v), {"ttc": ttc, "held": True}
         return self.planner.action_info(belief)
