@@ -27,6 +27,8 @@ from .params import WideningParams
 from .pomcp import POMCPPlanner
 from .tree import SearchTree, observation_key, same_action
 
+_UNIFORM_BLOCK = 1024
+
 
 @attrs.frozen(init=False, eq=False)
 class DPWSolver(WideningParams):
@@ -87,7 +89,8 @@ class DPWPlanner(POMCPPlanner):
         is_terminal = problem.is_terminal if has_terminal_states(problem) else None
         gamma, depth, c = float(problem.discount), solver.depth, float(solver.exploration_constant)
         k_o, alpha_o = float(solver.k_observation), float(solver.alpha_observation)
-        log, sqrt, clock, uniform = math.log, math.sqrt, time.perf_counter, rng.random
+        log, sqrt, clock = math.log, math.sqrt, time.perf_counter
+        uniforms, position = rng.random(_UNIFORM_BLOCK).tolist(), 0  # one numpy call for many revisit draws
         max_depth = 0
         done = 0
         while done < queries:
@@ -138,9 +141,12 @@ class DPWPlanner(POMCPPlanner):
                     h_particles[child].append(next_state)
                 else:
                     # at the widening limit: revisit a child in proportion to its arrivals, from one of its states
-                    child = outcomes[int(uniform() * len(outcomes))]
+                    if position + 2 > _UNIFORM_BLOCK:
+                        uniforms, position = rng.random(_UNIFORM_BLOCK).tolist(), 0
+                    child = outcomes[int(uniforms[position] * len(outcomes))]
                     particles = h_particles[child]
-                    next_state = particles[int(uniform() * len(particles))]
+                    next_state = particles[int(uniforms[position + 1] * len(particles))]
+                    position += 2
                     if reward_of is not None:
                         rewards.append(reward_of(state, action, next_state))
                     else:

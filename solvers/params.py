@@ -78,6 +78,11 @@ def _rollout_kind(instance, attribute, value):
     describe_rollout(value)  # raises a TypeError naming the four accepted kinds
 
 
+def _root_states_name(instance, attribute, value):
+    if value not in ("belief", "particles"):
+        raise ValueError(f"root_states must be 'belief' or 'particles', got {value!r}")
+
+
 def _optional_callable(instance, attribute, value):
     if value is not None and not callable(value):
         raise ValueError(f"{attribute.name} must be a callable (state, rng) -> action or None, got {value!r}")
@@ -136,8 +141,10 @@ class TreeSearchParams(SearchParams):
     - ``init_n``, ``init_q``: visit count and value a new action node starts with;
     - ``tree_in_info``: put a :class:`~pomdpkit.solvers.export.TreeView` of the tree in ``info["tree"]``;
     - ``reuse_tree``: after a real step keep the subtree under the real action and observation;
-    - ``min_particles``: when the kept node holds fewer states than this, top it up with samples of the
-      updater's belief (particle reinvigoration) before the next search.
+    - ``root_states``: where a search on a kept subtree draws its root states: "belief" (default), the updater's
+      belief as in a fresh search; "particles", the kept node's own states, as in the original POMCP;
+    - ``min_particles``: with "particles", when the kept node holds fewer states than this, it is topped up with
+      samples of the updater's belief (particle reinvigoration) before the next search.
     """
 
     exploration_constant: float = attrs.field(default=1.0, validator=_number_at_least(0.0))
@@ -145,6 +152,7 @@ class TreeSearchParams(SearchParams):
     init_q: float = attrs.field(default=0.0, validator=_finite_number)
     tree_in_info: bool = attrs.field(default=False, validator=attrs.validators.instance_of(bool))
     reuse_tree: bool = attrs.field(default=True, validator=attrs.validators.instance_of(bool))
+    root_states: str = attrs.field(default="belief", validator=_root_states_name)
     min_particles: int = attrs.field(default=100, validator=_integer_at_least(1))
 
 

@@ -88,6 +88,8 @@ def state_sampler(belief: Any, rng: np.random.Generator) -> Callable[[], Any]:
 class OnlinePlanner(Policy):
     """A policy that plans at every step from the current belief by simulating ``problem``."""
 
+    backend = "python"  # what runs the simulations: the problem's own step ("python") or a compiled kernel
+
     def __init__(self, solver: SearchParams, problem: POMDP):
         require_planning_model(problem, type(solver).__name__)
         self.solver = solver
@@ -112,8 +114,10 @@ class OnlinePlanner(Policy):
         self.rng = rng
 
     def action_info(self, belief: Any) -> tuple[Any, dict]:
-        """Plan from ``belief``; ``info`` holds ``queries``, ``search_time`` and ``cpu_time`` (s), ``max_depth`` and
-        ``actions`` (``{"action", "n", "q"}`` per root action); see the subclass for more."""
+        """Plan from ``belief``. ``info`` holds ``queries`` (simulations run), ``search_time`` (wall-clock s),
+        ``cpu_time`` (this thread's CPU s), ``max_depth`` (depth in actions of the deepest tree node a simulation
+        reached), ``actions`` (``{"action", "n", "q"}`` per root action: visits and mean discounted return) and
+        ``backend``; see the subclass for more."""
         solver = self.solver
         start, cpu_start = time.perf_counter(), time.thread_time()
         deadline = start + solver.max_time if math.isfinite(solver.max_time) else None
@@ -131,14 +135,16 @@ class OnlinePlanner(Policy):
                 stacklevel=2,
             )
             return solver.default_action, {"error": f"{type(error).__name__}: {error}", "queries": 0,
-                                           "search_time": time.perf_counter() - start, "max_depth": 0,
-                                           "actions": [], "default_action_used": True}
+                                           "search_time": time.perf_counter() - start,
+                                           "cpu_time": time.thread_time() - cpu_start, "max_depth": 0,
+                                           "actions": [], "backend": self.backend, "default_action_used": True}
         info = {
             "queries": queries,
             "search_time": time.perf_counter() - start,
             "cpu_time": time.thread_time() - cpu_start,
             "max_depth": max_depth,
             "actions": [{"action": a, "n": n, "q": q} for a, n, q in root_actions],
+            "backend": self.backend,
         }
         info.update(extra)
         return action, info

@@ -3,8 +3,10 @@
 One simulation draws a state at the root, descends the tree choosing actions by UCB1 and following the
 observations the problem's ``step`` produces, adds the first new history node it reaches, values it with the leaf
 estimator (a rollout by default) and backs the discounted return up the path. After a real step, ``observe`` keeps
-the subtree under the real action and observation; its particles (topped up from the updater's belief when fewer
-than ``min_particles``) are the next search's root states.
+the subtree under the real action and observation with all its statistics. The next search draws its root states
+from the updater's belief (``root_states="belief"``, the default) or, as in the original POMCP, from the kept node's
+particles, topped up from the updater's belief when it holds fewer than ``min_particles``
+(``root_states="particles"``: particle reinvigoration).
 """
 
 from __future__ import annotations
@@ -75,8 +77,6 @@ class POMCPPlanner(OnlinePlanner):
     and, with ``tree_in_info``, ``tree`` (a :class:`TreeView`).
     """
 
-    backend = "python"
-
     def __init__(self, solver: TreeSearchParams, problem: POMDP):
         super().__init__(solver, problem)
         self._check_actions()
@@ -99,7 +99,8 @@ class POMCPPlanner(OnlinePlanner):
         self._tree, self._kept = None, False
 
     def observe(self, action: Any, observation: Any, belief: Any) -> None:
-        """Keep the subtree under (``action``, ``observation``); top up its particles from ``belief``."""
+        """Keep the subtree under (``action``, ``observation``); with ``root_states="particles"`` top up its
+        particles from ``belief``."""
         tree, self._tree, self._kept = self._tree, None, False
         if tree is None or not self.solver.reuse_tree:
             return
@@ -109,7 +110,7 @@ class POMCPPlanner(OnlinePlanner):
         kept = tree.subtree(child)
         particles = kept.h_particles[0]
         missing = self.solver.min_particles - len(particles)
-        if missing > 0:
+        if missing > 0 and self.solver.root_states == "particles":
             draw = state_sampler(belief, self.rng)
             particles.extend(draw() for _ in range(missing))
         self._tree, self._kept = kept, True
@@ -118,11 +119,14 @@ class POMCPPlanner(OnlinePlanner):
         reused = self._kept
         tree = self._tree if reused else SearchTree()
         self._tree, self._kept = tree, False
-        draw_root = uniform_sampler(tree.h_particles[0], self.rng) if reused else state_sampler(belief, self.rng)
+        if reused and self.solver.root_states == "particles":
+            draw_root = uniform_sampler(tree.h_particles[0], self.rng)
+        else:
+            draw_root = state_sampler(belief, self.rng)
         self._expand(tree, 0)
         done, max_depth = self._simulate(tree, draw_root, queries, deadline)
         root_actions = [(tree.a_action[a], tree.a_visits[a], tree.a_value[a]) for a in tree.h_actions[0]]
-        extra = {"reused_tree": reused, "tree_size": tree.n_histories, "backend": self.backend}
+        extra = {"reused_tree": reused, "tree_size": tree.n_histories}
         if self.solver.tree_in_info:
             extra["tree"] = TreeView(tree)
         return root_actions, done, max_depth, extra

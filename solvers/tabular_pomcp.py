@@ -58,7 +58,7 @@ class TabularPOMCPPlanner(OnlinePlanner):
         rng, self.rng = self.rng, np.random.default_rng(0)
         tree = ArrayTree(len(self.model.actions), len(self.model.observations), histories=4, particles=64)
         self._run(tree, np.zeros(1, np.int64), np.array([np.inf]), 1)
-        tree.subtree(0)
+        tree.subtree(0).particles(0)
         self.rng = rng
 
     @property
@@ -70,7 +70,8 @@ class TabularPOMCPPlanner(OnlinePlanner):
         self._tree, self._kept = None, False
 
     def observe(self, action: Any, observation: Any, belief: Any) -> None:
-        """Keep the subtree under (``action``, ``observation``); top up its particles from ``belief``."""
+        """Keep the subtree under (``action``, ``observation``); with ``root_states="particles"`` top up its
+        particles from ``belief``."""
         tree, self._tree, self._kept = self._tree, None, False
         o = self.model.observation_index.get(observation) if _hashable(observation) else None
         if tree is None or not self.solver.reuse_tree or o is None:
@@ -80,7 +81,7 @@ class TabularPOMCPPlanner(OnlinePlanner):
             return
         kept = tree.subtree(child)
         missing = self.solver.min_particles - int(kept.h_count[0])
-        if missing > 0:
+        if missing > 0 and self.solver.root_states == "particles":
             draw = state_sampler(belief, self.rng)
             kept.add_particles(0, [self.model.index_of_state(draw()) for _ in range(missing)])
         self._tree, self._kept = kept, True
@@ -107,12 +108,14 @@ class TabularPOMCPPlanner(OnlinePlanner):
         model = self.model
         if reused:
             tree = self._tree
+        else:
+            tree = ArrayTree(len(model.actions), len(model.observations), histories=queries + 1,
+                             particles=queries * min(self.solver.depth, 8) + self.solver.depth)
+        if reused and self.solver.root_states == "particles":
             states = tree.particles(0)
             cumulative = np.arange(1, len(states) + 1) / len(states)
             cumulative[-1] = np.inf
         else:
-            tree = ArrayTree(len(model.actions), len(model.observations), histories=queries + 1,
-                             particles=queries * min(self.solver.depth, 8) + self.solver.depth)
             states, cumulative = self._root_distribution(belief)
         self._tree, self._kept = tree, False
         done, max_depth = 0, 0
@@ -131,7 +134,7 @@ class TabularPOMCPPlanner(OnlinePlanner):
         root_actions = [] if first < 0 else [
             (a, int(tree.a_visits[first + i]), float(tree.a_value[first + i])) for i, a in enumerate(model.actions)
         ]
-        extra = {"reused_tree": reused, "tree_size": int(tree.used[0]), "backend": self.backend}
+        extra = {"reused_tree": reused, "tree_size": int(tree.used[0])}
         if self.solver.tree_in_info:
             extra["tree"] = TreeView(tree.to_search_tree(model))
         return root_actions, done, max_depth, extra

@@ -42,6 +42,7 @@ def test_documented_defaults():
     ({"seed": -2}, "seed must be a non-negative integer"),
     ({"rng": 5}, "rng must be a numpy.random.Generator"),
     ({"min_particles": 0}, "min_particles must be an integer >= 1"),
+    ({"root_states": "tree"}, "root_states must be 'belief' or 'particles'"),
 ])
 def test_bad_values_are_rejected_with_the_rule(cls, params, fragment):
     with pytest.raises(ValueError, match=fragment):

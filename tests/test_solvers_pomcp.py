@@ -120,15 +120,38 @@ def test_kept_subtree_has_exactly_the_old_childs_statistics(tiger, backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_reinvigoration_tops_up_the_kept_node_from_the_belief(tiger, backend):
-    planner = POMCPSolver(tree_queries=50, depth=4, seed=3, min_particles=400, backend=backend).solve(tiger)
-    belief = uniform_belief(tiger)
-    planner.action_info(belief)
-    before = planner.tree.to_dict()
-    (listen,) = [a for a in before["actions"] if a["action"] == "listen"]
-    held = [c for c in listen["children"] if c["observation"] == "hear-left"]
-    assert held and held[0]["particles"] < 400
-    planner.observe("listen", "hear-left", belief)
-    assert planner.tree.to_dict()["particles"] == 400
+    def kept_particles(root_states):
+        planner = POMCPSolver(tree_queries=50, depth=4, seed=3, min_particles=400, root_states=root_states,
+                              backend=backend).solve(tiger)
+        belief = uniform_belief(tiger)
+        planner.action_info(belief)
+        held = find_child(planner.tree.to_dict(), "listen", "hear-left")["particles"]
+        planner.observe("listen", "hear-left", belief)
+        return held, planner.tree.to_dict()["particles"]
+
+    held, kept = kept_particles("particles")
+    assert held < 400 and kept == 400  # the search starts from these states
+    held, kept = kept_particles("belief")
+    assert kept == held  # the search starts from the belief: nothing to top up
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_root_states_come_from_the_kept_particles_or_the_belief(backend):
+    # Corridor: the node kept after ("right", 1) holds only position 1, while the belief says position 0. From 1,
+    # "right" is observed as 2; from 0, as 1. The observations under the new root's "right" tell where the
+    # simulations started.
+    problem = Corridor()
+    seen = {}
+    for root_states in ("particles", "belief"):
+        planner = POMCPSolver(tree_queries=200, depth=3, seed=0, root_states=root_states, min_particles=1,
+                              tree_in_info=True, backend=backend).solve(problem)
+        planner.action_info(Categorical((0,), (1.0,)))
+        planner.observe("right", 1, Categorical((0,), (1.0,)))
+        _, info = planner.action_info(Categorical((0,), (1.0,)))
+        assert info["reused_tree"] is True
+        (right,) = [a for a in info["tree"].to_dict()["actions"] if a["action"] == "right"]
+        seen[root_states] = {c["observation"] for c in right["children"]}
+    assert seen == {"particles": {2}, "belief": {1, 2}}
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
