@@ -312,18 +312,18 @@ def sample_state(header, means, factors, cumulative, noise):
 
 # --- the yielding rollout: gap acceptance at the stop line, IDM car-following on the path ahead -----------------
 # Its constants travel as a third small vector, the *yielding policy* (:func:`pack_yielding`).
-Y_THRESHOLD, Y_STOP_LINE_S, Y_CONFLICT_S, Y_MAX_ACCELERATION, Y_DESIRED_SPEED, Y_DELTA = 0, 1, 2, 3, 4, 5
-Y_HEADWAY, Y_MIN_GAP, Y_COMFORT_DECELERATION, Y_LOOKAHEAD, Y_CLEARANCE, Y_TAIL, Y_LANES = 6, 7, 8, 9, 10, 11, 12
-N_YIELDING = 13
+Y_THRESHOLD, Y_STOP_LINE_S, Y_MAX_ACCELERATION, Y_DESIRED_SPEED, Y_DELTA = 0, 1, 2, 3, 4
+Y_HEADWAY, Y_MIN_GAP, Y_COMFORT_DECELERATION, Y_LOOKAHEAD, Y_CLEARANCE, Y_TAIL, Y_LANES = 5, 6, 7, 8, 9, 10, 11
+N_YIELDING = 12
 
 
-def pack_yielding(threshold: float, stop_line_s: float, conflict_s: float, max_acceleration: float,
-                  desired_speed: float, delta: float, headway: float, min_gap: float, comfort_deceleration: float,
-                  lookahead: float, clearance: float, tail: bool, conflicting_lanes: int) -> np.ndarray:
+def pack_yielding(threshold: float, stop_line_s: float, max_acceleration: float, desired_speed: float,
+                  delta: float, headway: float, min_gap: float, comfort_deceleration: float, lookahead: float,
+                  clearance: float, tail: bool, conflicting_lanes: int) -> np.ndarray:
     """The yielding rule's vector (``policies.YieldingParameters`` documents each value; m, s, m/s^2);
     ``conflicting_lanes``: 1 when only the near (eastbound, y < 0) lane conflicts with the ego's path (the right
     turn), 2 when both do."""
-    return np.array([threshold, stop_line_s, conflict_s, max_acceleration, desired_speed, delta, headway, min_gap,
+    return np.array([threshold, stop_line_s, max_acceleration, desired_speed, delta, headway, min_gap,
                      comfort_deceleration, lookahead, clearance, 1.0 if tail else 0.0, float(conflicting_lanes)])
 
 
@@ -401,8 +401,7 @@ def yielding_action(state, model, policy):
 
     Past the stop line the ego is in the junction, where the priority drivers yield to it (SUMO's junction
     model, and people): stopping there makes them brake and wait for it. The rule therefore commits once it
-    has crossed the line, and a planner using it values any creep over the line as a commitment to cross.
-    ``Y_CONFLICT_S`` (where the ego could first touch a near-lane car) is used by the tests only."""
+    has crossed the line, and a planner using it values any creep over the line as a commitment to cross."""
     s, v = state[EGO_S], state[EGO_V]
     if (s <= policy[Y_STOP_LINE_S] + 1e-9
             and conflicting_time_to_collision(state, model, policy[Y_LANES]) <= policy[Y_THRESHOLD]):

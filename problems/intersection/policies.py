@@ -19,6 +19,14 @@ Three forms of the rule:
   when the TTC exceeds the threshold at this one check. A rollout policy for any solver.
 - :class:`TTCRolloutEstimator`: the same rule as a compiled leaf estimator ``estimate(state, depth, rng)``
   returning the discounted return of a TTC rollout; the planner's default (``paper_planner``).
+
+Beyond the paper (``improved_planner``; measured in SUMO against ``paper_planner`` and TTC, see its docstring):
+
+- :class:`YieldingRolloutPolicy` / :class:`YieldingRolloutEstimator`: on the stop line the TTC gap check over
+  the lanes the path conflicts with; past the line, committed, an IDM that follows the first car on the ego's
+  path (a stopped car, a queue on the exit lane, a car crossing in front) instead of the free-road IDM; the
+  estimator adds the free-road return from the rollout's end to the goal.
+- :class:`StopLineYield`: the planner leaves the stop line only when the gap check passes.
 """
 
 from __future__ import annotations
@@ -174,17 +182,6 @@ class RandomTJunctionPolicy(RandomPolicy):
         self.updater = problem.default_updater()
 
 
-def conflict_s(problem) -> float:
-    """Arc length (m) of the ego's front bumper where the ego could first touch a car in the near (eastbound)
-    lane: the front reaches that lane's car body (lane centre - car width / 2), less half the collision margin
-    and 0.5 m for the front corner on the turn."""
-    g = problem.geometry
-    edge = g.eastbound_y - g.car_width / 2 - problem.collision_margin / 2 - 0.5
-    s = np.linspace(problem.stop_line_s, problem.path.length, 2001)
-    _, y, _ = problem.path.pose(s)
-    return float(s[np.argmax(y >= edge)])
-
-
 def conflicting_lanes(problem) -> tuple[bool, bool]:
     """Whether the ego's path comes close enough to the (near, far) lane for a car there to touch it: within a
     car width plus the collision margin of the lane's centre line. Left turn (True, True), right (True, False)."""
@@ -225,7 +222,7 @@ class YieldingParameters:
     def pack(self, problem) -> np.ndarray:
         from . import kernels
 
-        return kernels.pack_yielding(self.threshold, problem.stop_line_s, conflict_s(problem), self.max_acceleration,
+        return kernels.pack_yielding(self.threshold, problem.stop_line_s, self.max_acceleration,
                                      self.desired_speed, self.delta, self.headway, self.min_gap,
                                      self.comfort_deceleration, self.lookahead, self.clearance, self.tail,
                                      _lanes_code(problem))
