@@ -9,6 +9,9 @@ Sections (``--sections``, comma separated, default all), each printing JSON line
 - ``peer``: ``/work/shared/peers/pomdp_py_bench.py`` (POMCP on pomdp_py's bundled Tiger, same settings) run as a
   subprocess at 1000 and 10000 simulations, then ``"bench": "ratio"`` lines: our queries per CPU-second over its.
   Skipped with a note when pomdp_py is not importable.
+- ``peer-returns``: mean discounted return at the peer's Tiger settings (1000 simulations, 20-step episodes) of
+  pomdp_py's POMCP (``--peer-episodes``, run in a subprocess with the peer script's own problem and planner) and
+  of ours with both ``root_states`` (``--episodes`` x 3): the "equal or better return" check of the speed ratio.
 - ``tiger``: POMCP's mean discounted return over ``--tiger-episodes`` (default 1000) 100-step episodes against the
   optimal value 19.37 (0.95^100 < 0.006, so truncation is negligible).
 - ``crying-baby``: POMCP against the random and the always-feed policies (100-step episodes, discount 0.9).
@@ -21,7 +24,9 @@ Run: ``python benchmarks/solvers.py`` (all, tens of minutes on 2 cores); ``--qui
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
+import io
 import json
 import pathlib
 import statistics
@@ -115,6 +120,64 @@ def peer(args, tiger_rates: dict) -> None:
                      peer_per_cpu_s=round(peer_rate), ratio=round(ours / peer_rate, 2))
 
 
+def peer_returns_subprocess(episodes: int, sims: int, seed: int) -> None:
+    """(Runs in a subprocess.) Discounted returns of pomdp_py's POMCP on its Tiger, with the peer script's own
+    problem, planner and loop (tree reuse, belief update, particle-deprivation fallback), 20-step episodes."""
+    import random
+
+    spec = importlib.util.spec_from_file_location("pomdp_py_bench", PEER)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    import pomdp_py
+
+    random.seed(seed)  # pomdp_py draws from the global random module
+    settings = bench.SETTINGS["tiger"]
+    returns = []
+    with contextlib.redirect_stdout(io.StringIO()):  # pomdp_py prints on reinvigoration
+        for _ in range(episodes):
+            problem = bench.make_problem("tiger", "pomcp")
+            agent, env = problem.agent, problem.env
+            planner = bench.make_planner("pomcp", sims, settings, agent.policy_model)
+            total, weight = 0.0, 1.0
+            for _ in range(settings["max_steps"]):
+                action = planner.plan(agent)
+                previous = agent.belief
+                reward = env.state_transition(action, execute=True)
+                observation = env.provide_observation(agent.observation_model, action)
+                agent.update_history(action, observation)
+                try:
+                    planner.update(agent, action, observation)
+                except ValueError:  # as the peer script does on particle deprivation
+                    agent.tree = None
+                    agent.set_belief(pomdp_py.update_particles_belief(previous, action, observation,
+                                                                      agent.observation_model,
+                                                                      agent.transition_model))
+                total += weight * reward
+                weight *= bench.GAMMA
+            returns.append(total)
+    mean = statistics.fmean(returns)
+    stderr = statistics.stdev(returns) / len(returns) ** 0.5 if len(returns) > 1 else float("nan")
+    emit(bench="peer-return", peer="pomdp_py", problem="tiger", num_sims=sims, max_steps=settings["max_steps"],
+         episodes=len(returns), mean_discounted_return=round(mean, 3), stderr=round(stderr, 3),
+         ci95=[round(mean - 1.96 * stderr, 3), round(mean + 1.96 * stderr, 3)])
+
+
+def peer_returns(args) -> None:
+    problem = Tiger()
+    for root_states in ("belief", "particles"):
+        solver = POMCPSolver(tree_queries=1000, seed=0, root_states=root_states, **PEER_SETTINGS)
+        evaluation = pomdpkit.evaluate(problem, solver.solve(problem), episodes=3 * args.episodes, max_steps=20,
+                                       seed=1)
+        emit(bench="peer-return", peer="pomdpkit", problem="tiger", num_sims=1000, max_steps=20,
+             root_states=root_states, **summary(evaluation))
+    if not PEER.exists() or importlib.util.find_spec("pomdp_py") is None:
+        emit(bench="peer-return", skipped=f"pomdp_py or {PEER} not available: pip install pomdp-py to compare")
+        return
+    out = subprocess.run([sys.executable, __file__, "--peer-returns-subprocess", str(args.peer_episodes)],
+                         capture_output=True, text=True, check=True)
+    print(out.stdout.strip(), flush=True)
+
+
 def tiger(args) -> None:
     problem = Tiger()
     for queries in args.tiger_queries:
@@ -165,22 +228,30 @@ def light_dark(args) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sections", default="speed,peer,tiger,crying-baby,light-dark")
+    parser.add_argument("--sections", default="speed,peer,peer-returns,tiger,crying-baby,light-dark")
     parser.add_argument("--episodes", type=int, default=100, help="episodes per speed case and crying baby / 2")
     parser.add_argument("--decisions", type=int, default=20, help="decisions the peer times")
     parser.add_argument("--tiger-episodes", type=int, default=1000)
     parser.add_argument("--tiger-queries", type=lambda s: [int(x) for x in s.split(",")], default=[2000])
     parser.add_argument("--light-dark-episodes", type=int, default=200)
     parser.add_argument("--light-dark-queries", type=int, default=1000)
+    parser.add_argument("--peer-episodes", type=int, default=100, help="pomdp_py episodes for peer-returns")
+    parser.add_argument("--peer-returns-subprocess", type=int, default=None, help=argparse.SUPPRESS)
     parser.add_argument("--quick", action="store_true", help="tiny numbers of episodes: a smoke run")
     args = parser.parse_args()
+    if args.peer_returns_subprocess is not None:
+        peer_returns_subprocess(args.peer_returns_subprocess, sims=1000, seed=0)
+        return
     if args.quick:
         args.episodes, args.decisions, args.tiger_episodes, args.light_dark_episodes = 4, 5, 10, 5
+        args.peer_episodes = 2
         args.tiger_queries, args.light_dark_queries = [500], 200
     sections = set(args.sections.split(","))
     tiger_rates = speed(args) if "speed" in sections or "peer" in sections else {}
     if "peer" in sections:
         peer(args, tiger_rates)
+    if "peer-returns" in sections:
+        peer_returns(args)
     if "tiger" in sections:
         tiger(args)
     if "crying-baby" in sections:

@@ -120,7 +120,7 @@ class DPWPlanner(POMCPPlanner):
                 path_a.append(chosen)
                 d += 1
                 outcomes = a_outcomes[chosen]
-                if len(a_child_list[chosen]) < k_o * (a_visits[chosen] + 1) ** alpha_o:
+                if len(a_child_list[chosen]) < k_o * (a_visits[chosen] + 1) ** alpha_o:  # widening_allows, inlined
                     next_state, observation, reward = step(state, action, rng)
                     branches = a_children[chosen]
                     try:

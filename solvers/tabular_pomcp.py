@@ -28,16 +28,17 @@ _ROOT_SAMPLES = 4096  # states drawn from a belief of unknown type to form the r
 
 def compiled_backend_problem(solver: TreeSearchParams, problem: POMDP) -> TabularModel | str:
     """The tabular model for the numba backend, or the reason (a sentence) why it does not apply."""
+    if describe_rollout(solver.rollout) not in ("random", "constant"):
+        return "the rollout is a Python policy or estimator, which the compiled kernel cannot call"
+    try:
+        model = compile_tabular(problem)
+    except NotTabularError as reason:
+        return str(reason)
     try:
         import numba  # noqa: F401
     except ImportError:
         return "numba is not installed (pip install 'pomdpkit[fast]')"
-    if describe_rollout(solver.rollout) not in ("random", "constant"):
-        return "the rollout is a Python policy or estimator, which the compiled kernel cannot call"
-    try:
-        return compile_tabular(problem)
-    except NotTabularError as reason:
-        return str(reason)
+    return model
 
 
 class TabularPOMCPPlanner(OnlinePlanner):

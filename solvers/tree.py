@@ -56,10 +56,6 @@ class SearchTree:
     def n_histories(self) -> int:
         return len(self.h_visits)
 
-    @property
-    def n_action_nodes(self) -> int:
-        return len(self.a_visits)
-
     def add_history(self, observation: Any, depth: int) -> int:
         """A new history node (no actions yet, no visits); returns its id."""
         self.h_visits.append(0)
@@ -87,10 +83,6 @@ class SearchTree:
         self.a_children[action_node][key] = child
         self.a_child_list[action_node].append(child)
         return child
-
-    def max_depth(self) -> int:
-        """Depth (in actions) of the deepest history node."""
-        return max(self.h_depth)
 
     def child(self, history: int, action: Any, observation: Any) -> int | None:
         """The history node under ``history`` reached by ``action`` then ``observation``, if the tree has it."""
