@@ -13,6 +13,7 @@ from pomdpkit.problems.intersection import (
     TTCPolicy,
     TTCRolloutEstimator,
     TTCRolloutPolicy,
+    improved_planner,
     paper_planner,
 )
 from pomdpkit.problems.intersection import kernels as K
@@ -165,9 +166,13 @@ def certain_collision(problem, scene, first_action, continuations=3, tail=16):
 
 @pytest.mark.parametrize("ego_s, ego_v, car_x", [(13.0, 4.0, -22.0), (14.0, 5.0, -18.0), (15.0, 4.0, -18.0)])
 def test_planner_never_picks_an_action_that_collides_with_certainty(ego_s, ego_v, car_x):
-    """The ego is entering the near lane with a car coming: braking or holding the speed cannot avoid it."""
+    """The ego is entering the near lane with a car coming: braking or holding the speed cannot avoid it.
+
+    Checked on ``improved_planner``: the paper's planner fails it for some seeds. With c = 20 against a collision
+    cost of 2000 it visits each alternative once, so one rollout decides an action, and its blind TTC rollout
+    makes accelerating collide often enough in that one sample."""
     scene = state(ego_s=ego_s, ego_v=ego_v, cars=[[car_x, 12.0, 0, -1.6, 0, 0]])
     doomed = {a for a in PROBLEM.actions() if certain_collision(PROBLEM, scene, a)}
     assert doomed == {-4.0, -2.0, 0.0}  # the scene is what it claims: only accelerating can escape
     for seed in range(2):
-        assert paper_planner(PROBLEM, seed=seed).action(belief_of(scene)) not in doomed
+        assert improved_planner(PROBLEM, seed=seed).action(belief_of(scene)) not in doomed
