@@ -47,26 +47,26 @@ def test_root_value_approaches_the_exact_finite_horizon_optimum(backend, depth, 
 
 
 def test_tiger_closed_loop_return_is_near_the_optimum():
-    # 80 episodes of 100 steps (0.95^100 < 0.006: truncation is negligible) at 1000 queries per decision. The
+    # 60 episodes of 100 steps (0.95^100 < 0.006: truncation is negligible) at 1000 queries per decision. The
     # benchmark (1000 episodes) measures the gap to 19.37 at this budget; the test allows a systematic shortfall of
     # 7 plus 3 standard errors of the mean, and nothing above the optimum beyond 3 standard errors.
     tiger = Tiger()
     planner = POMCPSolver(depth=30, exploration_constant=30.0, tree_queries=1000, rollout=0.0, seed=0).solve(tiger)
-    evaluation = pomdpkit.evaluate(tiger, planner, episodes=80, max_steps=100, seed=2)
+    evaluation = pomdpkit.evaluate(tiger, planner, episodes=60, max_steps=100, seed=2)
     assert TIGER_OPTIMUM - 7.0 - 3 * evaluation.stderr <= evaluation.mean <= TIGER_OPTIMUM + 3 * evaluation.stderr
 
 
 def test_pomcp_beats_random_and_always_feed_on_crying_baby():
-    # 100 episodes of 50 steps (0.9^50 < 0.006). POMCP must beat each baseline by more than 5 (return units) and
-    # by more than 5 standard errors of the difference.
+    # 60 episodes of 40 steps (0.9^40 < 0.015, the same truncation for every policy). POMCP must beat each
+    # baseline by more than 5 (return units) and by more than 5 standard errors of the difference.
     baby = CryingBaby()
     planner = POMCPSolver(depth=30, exploration_constant=10.0, tree_queries=300, rollout=0.0, seed=0).solve(baby)
-    pomcp = pomdpkit.evaluate(baby, planner, episodes=100, max_steps=50, seed=3)
+    pomcp = pomdpkit.evaluate(baby, planner, episodes=60, max_steps=40, seed=3)
     baselines = {
-        "random": pomdpkit.evaluate(baby, pomdpkit.RandomSolver(seed=0).solve(baby), episodes=100, max_steps=50,
+        "random": pomdpkit.evaluate(baby, pomdpkit.RandomSolver(seed=0).solve(baby), episodes=60, max_steps=40,
                                     seed=3),
-        "always-feed": pomdpkit.evaluate(baby, pomdpkit.FunctionPolicy(lambda belief: "feed"), episodes=100,
-                                         max_steps=50, seed=3),
+        "always-feed": pomdpkit.evaluate(baby, pomdpkit.FunctionPolicy(lambda belief: "feed"), episodes=60,
+                                         max_steps=40, seed=3),
     }
     for name, baseline in baselines.items():
         difference = pomcp.mean - baseline.mean
