@@ -24,6 +24,7 @@ from .tabular import NotTabularError, TabularModel, compile_tabular
 
 _BATCH = 256  # simulations per kernel call when a time budget must be checked between calls
 _ROOT_SAMPLES = 4096  # states drawn from a belief of unknown type to form the root distribution
+_INITIAL_NODES = 100_000
 
 
 def compiled_backend_problem(solver: TreeSearchParams, problem: POMDP) -> TabularModel | str:
@@ -43,7 +44,8 @@ def compiled_backend_problem(solver: TreeSearchParams, problem: POMDP) -> Tabula
 
 class TabularPOMCPPlanner(OnlinePlanner):
     """POMCP on a compiled tabular model; the same interface and ``info`` as
-    :class:`~pomdpkit.solvers.pomcp.POMCPPlanner`, plus ``info["backend"] == "numba"``."""
+    :class:`~pomdpkit.solvers.pomcp.POMCPPlanner`, with ``info["backend"] == "numba"``. With a finite
+    ``max_time`` the clock is checked every 256 simulations (a fraction of a millisecond)."""
 
     backend = "numba"
 
@@ -109,9 +111,10 @@ class TabularPOMCPPlanner(OnlinePlanner):
         model = self.model
         if reused:
             tree = self._tree
-        else:
-            tree = ArrayTree(len(model.actions), len(model.observations), histories=queries + 1,
-                             particles=queries * min(self.solver.depth, 8) + self.solver.depth)
+        else:  # sized for the query budget (capped: a time budget may end the search long before); grows on demand
+            nodes = min(queries, _INITIAL_NODES) + 1
+            tree = ArrayTree(len(model.actions), len(model.observations), histories=nodes,
+                             particles=nodes * min(self.solver.depth, 8) + self.solver.depth)
         if reused and self.solver.root_states == "particles":
             states = tree.particles(0)
             cumulative = np.arange(1, len(states) + 1) / len(states)
@@ -125,10 +128,9 @@ class TabularPOMCPPlanner(OnlinePlanner):
             ran, depth_reached = self._run(tree, states, cumulative, batch)
             done += ran
             max_depth = max(max_depth, depth_reached)
-            if ran < batch:
-                left = queries - done
-                tree.grow(histories=left + 1, actions=(left + 1) * len(model.actions),
-                          particles=left * self.solver.depth)
+            if ran < batch:  # the arrays are full: make room for the next simulations (at least doubling)
+                room = min(queries - done, _INITIAL_NODES) + 1
+                tree.grow(histories=room, actions=room * len(model.actions), particles=room * self.solver.depth)
             if deadline is not None and time.perf_counter() > deadline:
                 break
         first = int(tree.h_first[0])

@@ -304,3 +304,28 @@ def test_rollout_solver_plans_in_the_corridor():
     planner = RolloutSolver(tree_queries=200, depth=3, seed=0).solve(Corridor())
     action, info = planner.action_info(Categorical((2,), (1.0,)))
     assert action == "right" and {a["action"]: a["q"] for a in info["actions"]}["right"] == 10.0
+
+
+def test_numba_tree_growth_changes_nothing(tiger):
+    # The same search in arrays big enough from the start, and in tiny arrays that must grow (the kernel stops
+    # before a simulation that might not fit and resumes after growth): identical trees.
+    from pomdpkit.solvers.array_tree import ArrayTree
+
+    def search(histories, particles):
+        planner = POMCPSolver(depth=10, exploration_constant=20.0, rollout=0.0, seed=4).solve(tiger)
+        tree = ArrayTree(3, 2, histories=histories, particles=particles)
+        states, cumulative = planner._root_distribution(uniform_belief(tiger))
+        done = 0
+        while done < 3000:
+            done += planner._run(tree, states, cumulative, 3000 - done)[0]
+            tree.grow(histories=2, actions=6, particles=20)
+        return tree.to_search_tree(planner.model)
+
+    big, small = search(4000, 40000), search(2, 10)
+    assert TreeView(big).to_dict() == TreeView(small).to_dict()
+
+
+def test_numba_search_honours_max_time(tiger):
+    planner = POMCPSolver(tree_queries=10**9, max_time=1e-3, seed=0).solve(tiger)
+    _, info = planner.action_info(uniform_belief(tiger))
+    assert 256 <= info["queries"] < 10**9 and info["queries"] % 256 == 0  # the clock is read every 256
