@@ -7,6 +7,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import pomdpkit
 from pomdpkit import POMDP, Gaussian, Step, UniformBox
 from pomdpkit.problems.light_dark import LightDark1D
 from pomdpkit.solvers import DPWSolver, POMCPSolver, widening_allows
@@ -120,3 +121,13 @@ def test_dpw_reuses_the_tree_on_discrete_observations():
     planner.observe("listen", "hear-left", tiger.default_updater().update(belief, "listen", "hear-left"))
     assert planner.tree.to_dict()["visits"] == hear_left["visits"]
     assert planner.action_info(belief)[1]["reused_tree"] is True
+
+
+def test_same_seed_gives_same_actions_and_tree(light_dark):
+    def run(seed):  # simulate seeds the planner from the episode seed
+        solver = DPWSolver(tree_queries=300, depth=10, exploration_constant=20.0, tree_in_info=True)
+        h = pomdpkit.simulate(light_dark, solver.solve(light_dark), max_steps=5, seed=seed)
+        return h.actions, [info["tree"].to_dict() for info in h.action_infos]
+
+    assert run(1) == run(1)
+    assert run(1)[1][0] != run(2)[1][0]
