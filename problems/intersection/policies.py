@@ -345,7 +345,11 @@ def improved_planner(problem, seed: int | None = None, stop_line_threshold: floa
     - depth 40, so that every simulation ends in the tail (the search stops at depth without a leaf value);
     - the stop-line yield rule (:class:`StopLineYield`, ``stop_line_threshold`` s; None: without it).
 
-    Keywords override any POMCP-DPW parameter."""
+    Keywords override any POMCP-DPW parameter. In SUMO at density 0.2 (100 episodes per cell, seed 0), against
+    TTC on the same traffic: left turn 10.39 +- 1.11 s to cross (TTC 10.67), braking 0.89 s (0.96), no waiting,
+    collisions or time-outs; right turn 6.85 +- 0.68 s (TTC 9.36), braking 0.38 s (0.36). The paper's planner:
+    left 10.62 s with 4.8 s braking, 2.8 s waiting and 2 % time-outs (50 episodes).
+    ``pomdpkit experiment tables --set planner.preset=improved`` runs it."""
     params = dict(depth=40, exploration_constant=20.0, tree_queries=2000, rollout=YieldingRolloutEstimator(problem),
                   k_observation=4.0, alpha_observation=0.2, seed=seed)
     params.update(overrides)
