@@ -210,8 +210,8 @@ def report_markdown(experiment, records: Sequence[Mapping]) -> str:
     if not records:
         return lines[0] + "\nNo episodes yet.\n"
     first = records[0]
-    lines.append(f"{len(records)} episodes; configuration `{json.dumps(first['config'], sort_keys=True)}`; "
-                 f"pomdpkit {first['version']}. Means with 95 % normal intervals (±), rates with 95 % Wilson "
+    lines.append(f"{len(records)} episodes; pomdpkit {first['version']} (full configuration at the end). "
+                 "Means with 95 % normal intervals (±), rates with 95 % Wilson "
                  "intervals [low, high]; 'paper' is the published value (Bouton et al. 2017).\n")
     name, metrics = experiment.name, experiment.metrics
     if name == "tables":
@@ -237,4 +237,6 @@ def report_markdown(experiment, records: Sequence[Mapping]) -> str:
         lines.append(_section("Prediction error of the planning model against SUMO", _fidelity_table(records)))
     else:
         raise ValueError(f"no report for experiment {name!r}")
+    config = json.dumps(first["config"], sort_keys=True, indent=1)
+    lines.append(f"<details><summary>Configuration</summary>\n\n```json\n{config}\n```\n</details>\n")
     return "\n".join(lines)
