@@ -16,7 +16,8 @@ def _float_array(shape_tail: tuple[int, ...]):
 
 @attrs.frozen(eq=False)
 class EgoState:
-    """The ego's exact state along its path: arc length ``s`` (m), speed ``v`` (m/s), last acceleration ``a`` (m/s^2)."""
+    """The ego's exact state along its path: arc length ``s`` (m), speed ``v`` (m/s), last acceleration ``a``
+    (m/s^2)."""
 
     s: float = attrs.field(converter=float)
     v: float = attrs.field(converter=float)
