@@ -130,7 +130,9 @@ def experiment_command(argv: list[str]) -> int:
         return 130
     for written in write_experiment_report(experiment, records, args.out):
         print(f"wrote {written}")
-    print((path.with_suffix(".md")).read_text())
+    report = path.with_suffix(".md").read_text()
+    print(report.split("<details>")[0].rstrip())  # the configuration block stays in the file
+    print(f"\n(full configuration in {path.with_suffix('.md')})")
     return 0
 
 
