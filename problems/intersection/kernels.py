@@ -226,23 +226,7 @@ def step(state, action_index, noise, model):
 def min_time_to_collision(state, model):
     """Smallest TTC (s) over the cars in sensor range: distance from a car's front bumper to the line x = x_ego
     over its closing speed relative to the ego; inf when no car approaches (``policies.time_to_collision``)."""
-    n = (state.shape[0] - HEADER) // CAR_FIELDS
-    ego_x, _, theta = path_pose(_path(model), state[EGO_S])
-    ego_vx = state[EGO_V] * math.sin(theta)
-    best = np.inf
-    for i in range(n):
-        base = HEADER + CAR_FIELDS * i
-        x, vx, y = state[base], state[base + 1], state[base + 3]
-        if math.hypot(x, y) > model[SENSOR_RANGE]:
-            continue
-        dx = x - ego_x
-        closing = -(vx - ego_vx) if dx > 0.0 else vx - ego_vx
-        if closing <= 0.0:
-            continue
-        ttc = max(abs(dx) - model[CAR_HALF_LENGTH], 0.0) / closing
-        if ttc < best:
-            best = ttc
-    return best
+    return conflicting_time_to_collision(state, model, 2.0)
 
 
 @njit(cache=True)
@@ -331,16 +315,15 @@ def pack_yielding(threshold: float, stop_line_s: float, max_acceleration: float,
 def conflicting_time_to_collision(state, model, lanes):
     """:func:`min_time_to_collision` over the cars of the conflicting lanes only (``lanes`` 1: the near lane,
     y < 0; 2: both)."""
-    if lanes >= 2.0:
-        return min_time_to_collision(state, model)
     n = (state.shape[0] - HEADER) // CAR_FIELDS
     ego_x, _, theta = path_pose(_path(model), state[EGO_S])
     ego_vx = state[EGO_V] * math.sin(theta)
+    near_only = lanes < 2.0
     best = np.inf
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         x, vx, y = state[base], state[base + 1], state[base + 3]
-        if y >= 0.0 or math.hypot(x, y) > model[SENSOR_RANGE]:
+        if (near_only and y >= 0.0) or math.hypot(x, y) > model[SENSOR_RANGE]:
             continue
         dx = x - ego_x
         closing = -(vx - ego_vx) if dx > 0.0 else vx - ego_vx
