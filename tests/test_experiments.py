@@ -8,7 +8,7 @@ import pytest
 
 from pomdpkit.executors import SerialExecutor
 from pomdpkit.problems.intersection import paper
-from pomdpkit.problems.intersection.cli import experiment_command, parse_only, parse_settings
+from pomdpkit.problems.intersection.cli import experiment_command, experiment_parser, parse_only, parse_settings
 from pomdpkit.problems.intersection.experiments import (
     EXPERIMENTS,
     action_costs,
@@ -21,11 +21,12 @@ from pomdpkit.problems.intersection.reward import Reward
 from pomdpkit.problems.intersection.tables import (
     comparison_table,
     mean_estimate,
+    paired_difference,
     paper_value,
     rate_estimate,
     summarize,
 )
-from pomdpkit.results import read_records
+from pomdpkit.results import ResultsFileError, read_records
 
 
 def drawn_episode(settings, task):
@@ -36,6 +37,17 @@ def drawn_episode(settings, task):
             "time_to_cross": float(rng.uniform(8, 12)), "braking_time": float(rng.uniform(0, 1)),
             "waiting_time": float(rng.uniform(0, 0.1)), "steps": int(rng.integers(30, 50)),
             "discounted_return": float(rng.normal())}
+
+
+POLICY_OFFSETS = {"pomcp": 0.5, "pomcp-improved": -1.0, "ttc": 0.0, "random": 30.0}
+
+
+def drawn_policy_episode(settings, task):
+    """As drawn_episode, plus a policy's own offset and noise on the time to cross (paired differences vary)."""
+    metrics = drawn_episode(settings, task)
+    policy = task.params["policy"]
+    noise = np.random.default_rng([task.seed, list(POLICY_OFFSETS).index(policy)]).normal(0.0, 0.3)
+    return {**metrics, "time_to_cross": metrics["time_to_cross"] + POLICY_OFFSETS[policy] + noise}
 
 
 def test_mean_and_wilson_intervals_match_textbook_values():
@@ -58,12 +70,18 @@ def test_action_costs_keep_table_one_at_cost_five():
 
 
 def test_the_experiments_cover_the_papers_grids():
-    assert len(EXPERIMENTS["tables"].cells) == 6
+    tables = EXPERIMENTS["tables"]
+    assert [(c["turn"], c["policy"]) for c in tables.cells] == [
+        (turn, policy) for turn in ("right", "left") for policy in ("pomcp", "pomcp-improved", "ttc", "random")]
+    assert [c["policy"] for c in EXPERIMENTS["density"].cells[:3]] == ["pomcp", "pomcp-improved", "ttc"]
+    assert len(EXPERIMENTS["density"].cells) == 27
     thresholds = [c["threshold"] for c in EXPERIMENTS["threshold"].cells]
     assert thresholds[0] == 0.1 and thresholds[-1] == 5.0 and len(thresholds) == 50
     assert {c["density"] for c in EXPERIMENTS["density"].cells} == {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9}
     assert all(c["threshold"] == 4.5 for c in EXPERIMENTS["tables"].cells if c["policy"] == "ttc")
     assert len(select_cells(EXPERIMENTS["tables"], {"policy": "ttc"}).cells) == 2
+    improved = select_cells(EXPERIMENTS["tables"], {"policy": "pomcp-improved"})
+    assert [c["turn"] for c in improved.cells] == ["right", "left"] and improved.all_cells == tables.cells
     with pytest.raises(ValueError, match="no cell parameter"):
         select_cells(EXPERIMENTS["tables"], {"colour": "red"})
     with pytest.raises(ValueError, match="unknown settings groups"):
@@ -83,6 +101,7 @@ def test_every_policy_meets_the_same_traffic_in_an_episode(tmp_path):
     for r in records:
         seeds.setdefault((r["turn"], r["episode"]), set()).add(r["seed"])
     assert all(len(s) == 1 for s in seeds.values()) and len(seeds) == 6
+    assert {r["policy"] for r in records} == {"pomcp", "pomcp-improved", "ttc", "random"}
 
 
 def test_tables_report_prints_ours_with_intervals_beside_the_papers(tmp_path):
@@ -103,7 +122,7 @@ def test_tables_report_prints_ours_with_intervals_beside_the_papers(tmp_path):
 @pytest.mark.parametrize("name", ["threshold", "tradeoff", "density"])
 def test_sweep_reports_and_figures_are_written(tmp_path, name):
     experiment = EXPERIMENTS[name]
-    cells = experiment.cells[::10] if name != "density" else experiment.cells[:4]
+    cells = experiment.cells[::10] if name != "density" else experiment.cells[:6]
     small = attrs.evolve(experiment, cells=cells)
     records = run_experiment(small, 3, tmp_path, SerialExecutor(), episode=drawn_episode, progress=False)
     paths = write_report(small, records, tmp_path)
@@ -118,6 +137,52 @@ def test_sweep_reports_and_figures_are_written(tmp_path, name):
         assert "by action cost" in text and "| 1.0 | 3 |" in text
 
 
+def test_paired_difference_matches_episode_by_episode():
+    ours = [{"episode": i, "seed": 10 + i, "t": t} for i, t in enumerate([9.0, 10.0, 12.0])]
+    baseline = [{"episode": i, "seed": 10 + i, "t": t} for i, t in enumerate([10.0, 10.5, 11.0, 99.0])]
+    d = paired_difference(ours, baseline, "t")
+    assert d.n == 3 and d.value == pytest.approx(-0.5 / 3)  # differences -1, -0.5, +1; episode 3 has no pair
+    assert d.half_width == pytest.approx(1.959963984540054 * np.std([-1.0, -0.5, 1.0], ddof=1) / np.sqrt(3))
+    with pytest.raises(ValueError, match="not the same traffic"):
+        paired_difference(ours, [{**baseline[0], "seed": 99}], "t")
+
+
+def test_tables_report_compares_the_improved_planner_on_the_same_traffic(tmp_path):
+    records = run_experiment(EXPERIMENTS["tables"], 5, tmp_path, SerialExecutor(), seed=2,
+                             episode=drawn_policy_episode, progress=False)
+    text = write_report(EXPERIMENTS["tables"], records, tmp_path)[0].read_text()
+    lines = text.splitlines()
+    for table, turn in (("II", "right"), ("III", "left")):
+        assert f"## Table {table}, the improved planner on the same traffic ({turn} turn)" in text
+    improved_row = next(line for line in lines if line.startswith("| POMCP-DPW improved | 5 |"))
+    assert improved_row.endswith(" |  |") and improved_row.count("|  |") == 5  # no published numbers
+    assert next(line for line in lines if line.startswith("| POMCP-DPW | 5 |")).endswith("| 100 |")
+    left = {p: sorted((r for r in records if r["turn"] == "left" and r["policy"] == p), key=lambda r: r["episode"])
+            for p in POLICY_OFFSETS}
+    section = text.split("(left turn)")[1]
+    for baseline, name in (("ttc", "TTC"), ("pomcp", "POMCP-DPW")):
+        differences = [a["time_to_cross"] - b["time_to_cross"] for a, b in zip(left["pomcp-improved"],
+                                                                               left[baseline], strict=True)]
+        expected = mean_estimate(differences)
+        assert -1.6 < expected.value < -0.4  # the drawn offsets: -1.0 and -1.5, noise sd 0.42 over 5 pairs
+        assert f"| {name} (ours) | 5 | {expected.value:.2f} ± {expected.half_width:.2f} |" in section
+    ours = mean_estimate([r["time_to_cross"] for r in left["pomcp-improved"]])
+    assert (f"| POMCP-DPW (paper: 10.3735 s) | unpaired | {ours.value - 10.3735:.2f} ± {ours.half_width:.2f} |"
+            in section)
+
+
+def test_density_report_compares_the_improved_planner_at_each_density(tmp_path):
+    small = attrs.evolve(EXPERIMENTS["density"], cells=EXPERIMENTS["density"].cells[:6])  # densities 0.1, 0.2
+    records = run_experiment(small, 3, tmp_path, SerialExecutor(), episode=drawn_policy_episode, progress=False)
+    text = write_report(small, records, tmp_path)[0].read_text()
+    lines = text.splitlines()
+    assert sum(line.startswith("| POMCP-DPW improved | 0.") for line in lines) == 2
+    section = text.split("by density")[1]
+    assert [line.split(" | ")[:3] for line in section.splitlines() if line.startswith("| 0.")] == [
+        [f"| {d}", against, pairs] for d, published in ((0.1, 9.0985), (0.2, 10.6465)) for against, pairs in (
+            ("TTC (ours)", "3"), ("POMCP-DPW (ours)", "3"), (f"POMCP-DPW (paper: {published} s)", "unpaired"))]
+
+
 def test_comparison_table_leaves_blank_where_the_paper_has_no_value():
     summary = summarize([{"x": 0.0, "episode": 0, "waiting_time": 1.0}], ("x",), ("waiting_time",))
     table = comparison_table(summary, ("x",), ("waiting_time",),
@@ -128,11 +193,26 @@ def test_comparison_table_leaves_blank_where_the_paper_has_no_value():
 def test_resume_and_refusal_through_the_experiment_runner(tmp_path):
     first, _ = run_small(tmp_path, "tables", episodes=2)
     again, notes = run_small(tmp_path, "tables", episodes=3)
-    assert len(again) == 18 and again[:12] == first and "resuming from 12" in notes[0]
-    from pomdpkit.results import ResultsFileError
-
+    assert len(again) == 24 and again[:16] == first and "resuming from 16" in notes[0]
     with pytest.raises(ResultsFileError, match="planner.tree_queries: file has '<missing>', this run has 500"):
         run_small(tmp_path, "tables", overrides={"planner": {"tree_queries": 500}})
+
+
+def test_a_yielding_parameter_change_refuses_the_old_file(tmp_path):
+    run_small(tmp_path, "tables", episodes=1)
+    with pytest.raises(ResultsFileError, match="effective.pomcp-improved.rollout.lookahead: file has 30.0, this run "
+                                               "has 40.0"):
+        run_small(tmp_path, "tables", episodes=1, overrides={"pomcp-improved": {"rollout.lookahead": 40.0}})
+
+
+def test_a_selection_adds_its_cells_to_the_whole_experiments_file(tmp_path):
+    only = select_cells(EXPERIMENTS["tables"], {"policy": "pomcp-improved"})
+    first = run_experiment(only, 2, tmp_path, SerialExecutor(), episode=drawn_episode, progress=False)
+    notes = []
+    whole = run_experiment(EXPERIMENTS["tables"], 2, tmp_path, SerialExecutor(), episode=drawn_episode,
+                           progress=False, notify=notes.append)
+    assert {r["policy"] for r in first} == {"pomcp-improved"} and len(whole) == 16 and whole[:4] == first
+    assert "resuming from 4" in notes[0]
 
 
 def test_cli_refuses_a_mismatched_configuration_with_exit_code_2(tmp_path, capsys):
@@ -142,7 +222,7 @@ def test_cli_refuses_a_mismatched_configuration_with_exit_code_2(tmp_path, capsy
     assert code == 2
     err = capsys.readouterr().err
     assert "seed: file has 1, this run has 7" in err and "another --out directory" in err
-    assert len(read_records(tmp_path / "tables.jsonl")) == 6
+    assert len(read_records(tmp_path / "tables.jsonl")) == 8
 
 
 def test_cli_report_only_rewrites_the_report_from_the_file(tmp_path, capsys):
@@ -153,21 +233,33 @@ def test_cli_report_only_rewrites_the_report_from_the_file(tmp_path, capsys):
 
 
 def test_settings_and_filters_parse_python_literals():
-    assert parse_settings(["planner.tree_queries=500", "env.turn=left"]) == {
-        "planner": {"tree_queries": 500}, "problem": {}, "env": {"turn": "left"}}
+    assert parse_settings(["planner.tree_queries=500", "env.turn=left", "pomcp-improved.rollout.lookahead=40"]) == {
+        "planner": {"tree_queries": 500}, "pomcp": {}, "pomcp-improved": {"rollout.lookahead": 40}, "problem": {},
+        "env": {"turn": "left"}}
     assert parse_only(["threshold=4.5", "policy=ttc"]) == {"threshold": 4.5, "policy": "ttc"}
-    with pytest.raises(SystemExit, match="planner.KEY=VALUE"):
+    with pytest.raises(SystemExit, match="GROUP one of planner, pomcp, pomcp-improved, problem, env"):
         parse_settings(["tree_queries=5"])
     assert json.loads(json.dumps(experiment_config(EXPERIMENTS["density"], 3, {"env": {"timeout": 30}})))[
         "env"] == {"timeout": 30}
 
 
-def test_cli_rejects_bad_settings_before_running_anything(tmp_path, capsys):
+@pytest.mark.parametrize(("setting", "message"), [
+    ("planner.tree_querys=10", "Did you mean 'tree_queries'?"),
+    ("planner.preset=improved", "the improved one pomcp-improved (--only policy=pomcp-improved runs it alone"),
+])
+def test_cli_rejects_bad_settings_before_running_anything(tmp_path, capsys, setting, message):
     code = experiment_command(["tables", "--out", str(tmp_path), "--workers", "0", "--episodes", "1",
-                               "--set", "planner.tree_querys=10"])
+                               "--set", setting])
     assert code == 2
-    assert "Did you mean 'tree_queries'?" in capsys.readouterr().err
+    assert message in capsys.readouterr().err
     assert not (tmp_path / "tables.jsonl").exists()
+
+
+def test_cli_help_names_the_policies_and_the_scoped_settings():
+    text = " ".join(experiment_parser().format_help().split())
+    assert "GROUP planner (both POMCP-DPW rows), pomcp or pomcp-improved (that row only, over planner.*)" in text
+    assert "pomcp-improved the planner beyond the paper (improved_planner" in text
+    assert "--only policy=pomcp-improved --only turn=left" in text
 
 
 def drawn_errors(settings, task):

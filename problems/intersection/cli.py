@@ -11,6 +11,7 @@ import argparse
 import ast
 import os
 import sys
+import textwrap
 import traceback
 from collections.abc import Sequence
 from typing import Any
@@ -19,10 +20,10 @@ import pomdpkit
 from pomdpkit.executors import TaskError, make_executor
 from pomdpkit.results import ResultsFileError, read_records
 
+from .experiment_policies import POLICIES, SETTINGS_GROUPS
 from .experiments import (
     EPISODE_METRICS,
     EXPERIMENTS,
-    POLICIES,
     SettingsError,
     make_env,
     make_policy,
@@ -33,8 +34,29 @@ from .experiments import (
 )
 from .experiments import write_report as write_experiment_report
 
-SETTINGS_HELP = ("override a setting, GROUP.KEY=VALUE with GROUP planner (POMCP-DPW parameters), problem (the "
-                 "planning model) or env (the SUMO world); e.g. --set planner.tree_queries=500 --set env.timeout=30")
+SETTINGS_HELP = ("override a setting, GROUP.KEY=VALUE with GROUP planner (both POMCP-DPW rows), pomcp or "
+                 "pomcp-improved (that row only, over planner.*), problem (the planning model) or env (the SUMO "
+                 "world). A planner KEY is a POMCP-DPW parameter, stop_line_threshold (pomcp-improved) or "
+                 "rollout.NAME, a parameter of the row's rollout (pomcp: threshold, max_acceleration, "
+                 "desired_speed, delta; pomcp-improved: the YieldingParameters fields and rollout_steps). E.g. "
+                 "--set planner.tree_queries=500 --set pomcp-improved.rollout.lookahead=40 --set env.timeout=30")
+POLICIES_HELP = {
+    "pomcp": "POMCP-DPW with the paper's parameters (paper_planner)",
+    "pomcp-improved": "the planner beyond the paper (improved_planner: yielding rollout with a free-road tail, "
+                      "depth 40, stop-line yield rule); the report adds its paired difference in time to cross "
+                      "against ttc and pomcp on the same traffic (the paper has no numbers for it)",
+    "ttc": "the paper's time-to-collision baseline (threshold 4.5 s unless swept)",
+    "random": "uniformly random accelerations",
+}
+
+
+def _listing(title: str, entries: dict[str, str]) -> str:
+    width = max(len(name) for name in entries) + 2
+    lines = [f"{title}:"]
+    for name, text in entries.items():
+        lines.append(textwrap.fill(text, 100, initial_indent=f"  {name:<{width}}", subsequent_indent=" " * (width + 2),
+                                   break_on_hyphens=False))
+    return "\n".join(lines)
 
 
 def _literal(text: str) -> Any:
@@ -58,12 +80,13 @@ def parse_only(items: Sequence[str]) -> dict[str, Any]:
 def parse_settings(items: Sequence[str]) -> dict[str, dict[str, Any]]:
     """``["planner.tree_queries=500", "env.timeout=30"]`` -> ``{"planner": {"tree_queries": 500}, "env": {...}}``;
     values are Python literals where they parse as one, strings otherwise."""
-    settings: dict[str, dict[str, Any]] = {"planner": {}, "problem": {}, "env": {}}
+    settings: dict[str, dict[str, Any]] = {group: {} for group in SETTINGS_GROUPS}
     for item in items:
         key, sep, text = item.partition("=")
         group, dot, name = key.partition(".")
         if not sep or not dot or not name or group not in settings:
-            raise SystemExit(f"--set expects planner.KEY=VALUE, problem.KEY=VALUE or env.KEY=VALUE, got {item!r}")
+            raise SystemExit(f"--set expects GROUP.KEY=VALUE with GROUP one of {', '.join(SETTINGS_GROUPS)}, "
+                             f"got {item!r}")
         settings[group][name] = _literal(text)
     return settings
 
@@ -73,7 +96,9 @@ def experiment_parser() -> argparse.ArgumentParser:
         prog="pomdpkit experiment",
         description="Run (or resume) one of the seed paper's experiments in SUMO; write NAME.jsonl as episodes "
                     "finish, then NAME.md and NAME.png. Interrupt at any time: the same command resumes.",
-        epilog="experiments: " + "; ".join(f"{e.name}: {e.description}" for e in EXPERIMENTS.values()))
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=_listing("experiments", {e.name: e.description for e in EXPERIMENTS.values()}) + "\n\n"
+        + _listing("policies (the cells' policy, e.g. --only policy=pomcp-improved)", POLICIES_HELP))
     parser.add_argument("name", choices=sorted(EXPERIMENTS), help="the experiment")
     parser.add_argument("--episodes", type=int, help="episodes per table cell or sweep point (default: the "
                         "paper's 1000; fidelity: 20 SUMO runs)")
@@ -85,7 +110,8 @@ def experiment_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     parser.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE", help=SETTINGS_HELP)
     parser.add_argument("--only", action="append", default=[], metavar="KEY=VALUE",
-                        help="run only the cells with this parameter value, e.g. --only policy=ttc --only turn=left")
+                        help="run only the cells with this parameter value, e.g. --only policy=pomcp-improved "
+                        "--only turn=left (the results file is the whole experiment's: a selection adds to it)")
     parser.add_argument("--report-only", action="store_true",
                         help="only rewrite NAME.md and NAME.png from the episodes already in NAME.jsonl")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -140,7 +166,8 @@ def experiment_command(argv: list[str]) -> int:
 def episode_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pomdpkit intersection",
                                      description="Run one T-junction episode in SUMO and print it step by step.")
-    parser.add_argument("--policy", choices=POLICIES, default="pomcp", help="default: pomcp (POMCP-DPW)")
+    parser.add_argument("--policy", choices=POLICIES, default="pomcp",
+                        help="default: pomcp (POMCP-DPW, the paper's parameters); pomcp-improved: the improved planner")
     parser.add_argument("--turn", choices=("left", "right"), default="left", help="default: left")
     parser.add_argument("--density", type=float, default=0.2, help="vehicles per second (default 0.2)")
     parser.add_argument("--threshold", type=float, default=4.5, help="TTC threshold in s (default 4.5)")
@@ -175,7 +202,10 @@ def episode_command(argv: list[str]) -> int:
     if args.action_cost is not None:
         params["action_cost"] = args.action_cost
     problem = make_problem(params, settings["problem"])
-    policy = make_policy(params, problem, settings["planner"], args.seed)
+    try:
+        policy = make_policy(params, problem, settings, args.seed)
+    except (TypeError, ValueError) as error:
+        raise SystemExit(f"error: {error}") from None
     with make_env(params, settings["env"]) as env:
         history = pomdpkit.simulate(env, policy, updater=problem.default_updater(),
                                     max_steps=env.max_steps + 1, seed=args.seed)

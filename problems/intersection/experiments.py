@@ -5,14 +5,18 @@ parameter) and a number of episodes per cell (the paper: 1000). :func:`run_exper
 ``DIR/NAME.jsonl`` does not hold yet on an executor and appends each record as it finishes (see
 ``pomdpkit.results``), then :func:`write_report` writes ``DIR/NAME.md`` and the PNG figures.
 
-- ``tables``: Tables II and III: right and left turns at density 0.2; POMCP-DPW, TTC (4.5 s) and random.
+- ``tables``: Tables II and III: right and left turns at density 0.2; POMCP-DPW with the paper's parameters
+  (``pomcp``), the improved planner (``pomcp-improved``), TTC (4.5 s) and random.
 - ``threshold``: Fig. 5: the TTC policy's metrics against its threshold, 0.1..5.0 s, right turn, density 0.2.
 - ``tradeoff``: Fig. 6: collision rate against time to cross as POMCP's action cost and TTC's threshold vary.
-- ``density``: Fig. 7: POMCP and TTC over densities 0.1..0.9, right turn.
+- ``density``: Fig. 7: both planners and TTC over densities 0.1..0.9, right turn.
 - ``fidelity``: the planning model's position-prediction error against SUMO by horizon (``fidelity.py``).
 
 Seeds: episode i of a cell uses ``derive_seed(seed, "turn=..,density=..", i)``: every policy and parameter value
 meets the same traffic in episode i (common random numbers), whatever the workers.
+
+The policies and their settings are those of ``experiment_policies.py``; the results file's configuration binds
+every parameter of every policy of the experiment (:func:`effective_settings`).
 """
 
 from __future__ import annotations
@@ -30,9 +34,9 @@ from pomdpkit.executors import process_resource
 from pomdpkit.results import EpisodeTask, ResultsFile, plain_config, plan_tasks, run_episodes
 
 from . import paper
+from .experiment_policies import PLANNER_ROWS, POLICIES, SETTINGS_GROUPS, make_policy, policy_parameters
 from .reward import ACCELERATIONS, Reward
 
-POLICIES = ("pomcp", "ttc", "random")
 EPISODE_METRICS = ("collision", "success", "timeout", "time_to_cross", "braking_time", "waiting_time")
 """The final-``info`` keys of the SUMO world recorded for every episode (definitions in ``metrics.py``)."""
 
@@ -68,8 +72,10 @@ DENSITIES = _grid(0.1, 0.9, 0.1)
 
 @attrs.frozen
 class Experiment:
-    """One experiment: its cells, the metrics it reports, episodes per cell and the parameters that pick the
-    traffic (``seed_by``: cells agreeing on them share their episodes' seeds)."""
+    """One experiment: its cells, the metrics it reports, episodes per cell, the parameters that pick the
+    traffic (``seed_by``: cells agreeing on them share their episodes' seeds) and ``all_cells``, the cells before
+    a selection (:func:`select_cells`): the configuration covers all of them, so that a selection and the whole
+    experiment share one results file."""
 
     name: str
     description: str
@@ -77,6 +83,12 @@ class Experiment:
     metrics: tuple = paper.METRICS
     episodes: int = 1000
     seed_by: tuple = ("turn", "density")
+    all_cells: tuple = attrs.field(default=attrs.Factory(lambda self: self.cells, takes_self=True), converter=tuple)
+
+    @property
+    def policies(self) -> tuple[str, ...]:
+        """The policies of all its cells, in order of appearance."""
+        return tuple(dict.fromkeys(c["policy"] for c in self.all_cells if "policy" in c))
 
 
 def _cell(policy: str, turn: str = "right", density: float = 0.2, **swept: Any) -> dict:
@@ -86,7 +98,8 @@ def _cell(policy: str, turn: str = "right", density: float = 0.2, **swept: Any) 
 
 
 EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
-    Experiment("tables", "Tables II and III: POMCP-DPW, TTC (4.5 s) and random, right and left turns, density 0.2",
+    Experiment("tables", "Tables II and III: POMCP-DPW (the paper's planner, pomcp, and the improved one, "
+               "pomcp-improved), TTC (4.5 s) and random, right and left turns, density 0.2",
                [_cell(p, turn) for turn in ("right", "left") for p in POLICIES]),
     Experiment("threshold", "Fig. 5: TTC metrics against the threshold (0.1-5.0 s), right turn, density 0.2",
                [_cell("ttc", threshold=t) for t in THRESHOLDS],
@@ -95,8 +108,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
                [_cell("ttc", threshold=t) for t in THRESHOLDS]
                + [_cell("pomcp", action_cost=c) for c in ACTION_COSTS],
                metrics=("time_to_cross", "collision_rate", "success_rate")),
-    Experiment("density", "Fig. 7: POMCP-DPW and TTC over traffic densities 0.1-0.9, right turn",
-               [_cell(p, density=d) for d in DENSITIES for p in ("pomcp", "ttc")],
+    Experiment("density", "Fig. 7: POMCP-DPW (pomcp, pomcp-improved) and TTC over traffic densities 0.1-0.9, "
+               "right turn", [_cell(p, density=d) for d in DENSITIES for p in ("pomcp", "pomcp-improved", "ttc")],
                metrics=("success_rate", "time_to_cross", "braking_time", "waiting_time")),
     Experiment("fidelity", "Prediction error of the planning model against SUMO by horizon (paper: 2.15 m at "
                "10 steps), the ego waiting or crossing by TTC", [{"ego": "wait", "turn": "right", "density": 0.2},
@@ -116,18 +129,31 @@ def select_cells(experiment: Experiment, only: Mapping[str, Any]) -> Experiment:
     return attrs.evolve(experiment, cells=cells)
 
 
+class SettingsError(ValueError):
+    """A ``--set`` override that the planning model, the planner or the SUMO world rejects, or that would change
+    nothing."""
+
+
 def experiment_config(experiment: Experiment, seed: int, overrides: Mapping[str, Mapping[str, Any]]) -> dict:
     """The configuration a results file is bound to: what decides the records besides each cell's parameters.
 
-    ``overrides`` holds ``planner`` (POMCP-DPW parameters over ``paper_planner``'s), ``problem`` (the planning
-    model's configuration) and ``env`` (the SUMO world's) settings; ``effective`` every resulting setting (see
-    :func:`effective_settings`), so that a changed default is caught too. Episodes per cell, workers and the
-    output directory are not part of it: a run may be extended with more episodes or resumed on other workers.
+    ``overrides`` maps the settings groups (``SETTINGS_GROUPS``: ``planner`` for both planner rows, ``pomcp`` or
+    ``pomcp-improved`` for one, ``problem`` for the planning model, ``env`` for the SUMO world) to their settings;
+    ``effective`` holds every resulting setting (see :func:`effective_settings`), so that a changed default is
+    caught too. Episodes per cell, workers, the output directory and a selection of cells are not part of it: a
+    run may be extended with more episodes or cells, or resumed on other workers.
     """
-    unknown = set(overrides) - {"planner", "problem", "env"}
+    unknown = set(overrides) - set(SETTINGS_GROUPS)
     if unknown:
-        raise ValueError(f"unknown settings groups {sorted(unknown)}: use planner.*, problem.* or env.*")
-    groups = {group: dict(sorted(overrides.get(group, {}).items())) for group in ("planner", "problem", "env")}
+        raise SettingsError(f"unknown settings groups {sorted(unknown)}: use "
+                            + ", ".join(f"{g}.*" for g in SETTINGS_GROUPS))
+    unused = [g for g in PLANNER_ROWS if overrides.get(g) and g not in experiment.policies]
+    if overrides.get("planner") and not any(p in PLANNER_ROWS for p in experiment.policies):
+        unused.append("planner")
+    if unused:
+        raise SettingsError(f"the {', '.join(g + '.*' for g in unused)} settings would change nothing: "
+                            f"{experiment.name} runs the policies {', '.join(experiment.policies) or '(none)'}")
+    groups = {group: dict(sorted(overrides.get(group, {}).items())) for group in SETTINGS_GROUPS}
     return {"experiment": experiment.name, "seed": int(seed), **groups,
             "effective": effective_settings(experiment, groups)}
 
@@ -143,25 +169,6 @@ def make_problem(params: Mapping[str, Any], problem_overrides: Mapping[str, Any]
     return TJunction(turn=params["turn"], **config)
 
 
-def make_policy(params: Mapping[str, Any], problem: Any, planner_overrides: Mapping[str, Any], seed: int):
-    """The cell's policy on ``problem``: POMCP-DPW (``paper_planner``, or ``improved_planner`` with the planner
-    setting ``preset="improved"``), TTC (the cell's threshold) or random."""
-    from . import PLANNER_PRESETS, RandomTJunctionPolicy, TTCPolicy
-
-    policy = params["policy"]
-    if policy == "pomcp":
-        overrides = dict(planner_overrides)
-        preset = overrides.pop("preset", "paper")
-        if preset not in PLANNER_PRESETS:
-            raise ValueError(f"planner preset must be one of {sorted(PLANNER_PRESETS)}, got {preset!r}")
-        return PLANNER_PRESETS[preset](problem, seed=seed, **overrides)
-    if policy == "ttc":
-        return TTCPolicy(problem, threshold=params["threshold"])
-    if policy == "random":
-        return RandomTJunctionPolicy(problem, seed)
-    raise ValueError(f"unknown policy {policy!r}; choose one of {POLICIES}")
-
-
 def make_env(params: Mapping[str, Any], env_overrides: Mapping[str, Any]):
     return pomdpkit.make_env("tjunction-sumo", turn=params["turn"], density=params["density"], **env_overrides)
 
@@ -169,7 +176,7 @@ def make_env(params: Mapping[str, Any], env_overrides: Mapping[str, Any]):
 def sumo_episode(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -> dict:
     """Run ``task`` in ``env`` (a SUMO world reset with the task's seed); return the episode's metrics."""
     problem = make_problem(task.params, settings["problem"])
-    policy = make_policy(task.params, problem, settings["planner"], task.seed)
+    policy = make_policy(task.params, problem, settings, task.seed)
     history = pomdpkit.simulate(env, policy, updater=problem.default_updater(), max_steps=env.max_steps + 1,
                                 seed=task.seed, keep_beliefs=False)
     info = history.final_info
@@ -193,41 +200,37 @@ def fidelity_episode(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -
     from .fidelity import prediction_errors
 
     problem = make_problem(task.params, settings["problem"])
-    policy = make_policy(task.params, problem, settings["planner"], task.seed) if "policy" in task.params else None
+    policy = make_policy(task.params, problem, settings, task.seed) if "policy" in task.params else None
     return prediction_errors(env, problem, task.seed, policy=policy)
 
 
 # --- running and reporting --------------------------------------------------------------------------------
-class SettingsError(ValueError):
-    """A ``--set`` override that the planning model, the planner or the SUMO world rejects."""
-
-
 def effective_settings(experiment: Experiment, overrides: Mapping[str, Mapping[str, Any]]) -> dict:
-    """Every setting the episodes run with, as JSON: the planning model, each policy kind's parameters and the SUMO
-    world, built from the experiment's first cell of each policy with the overrides applied. The cells then set
-    their own turn, density, threshold or action cost (recorded with each episode), so those are left out.
+    """Every setting the episodes run with, as JSON: the planning model, the SUMO world and, under each policy's
+    name, every parameter of that policy (``experiment_policies.policy_parameters``: for a planner all POMCP-DPW
+    parameters and its rollout's, for the improved one its stop-line threshold; for TTC its consecutive checks and
+    IDM), built from the first cell of each policy of ``experiment.all_cells`` with the overrides applied. The
+    cells then set their own turn, density, threshold or action cost (recorded with each episode), so those are
+    left out.
 
     Building them here also makes a bad override fail at once, as a :class:`SettingsError` with its own message,
     instead of in every worker.
     """
     per_cell = {"turn", "density", "threshold", "seed"}
     settings: dict[str, Any] = {}
-    for params in {c.get("policy"): c for c in experiment.cells}.values():
+    for params in {c.get("policy"): c for c in experiment.all_cells}.values():
         try:
             problem = make_problem(params, overrides.get("problem", {}))
             settings.setdefault("problem", _without(plain_config(problem), per_cell | {"reward_model"}))
             settings.setdefault("env", _without(plain_config(make_env(params, overrides.get("env", {})).config),
                                                 per_cell))
-            if params.get("policy") == "pomcp":
-                solver = make_policy(params, problem, overrides.get("planner", {}), seed=0).solver
-                settings["pomcp"] = _without(plain_config(solver), per_cell | {"rng"})
-            elif params.get("policy") == "ttc":
-                ttc = make_policy(params, problem, {}, seed=0)
-                settings["ttc"] = {"consecutive_checks": ttc.consecutive_checks, "idm": plain_config(ttc.idm)}
+            if "policy" in params:
+                policy = make_policy(params, problem, overrides, seed=0)
+                settings[params["policy"]] = _without(policy_parameters(policy), per_cell)
         except (TypeError, ValueError, KeyError) as error:
-            raise SettingsError(f"{type(error).__name__}: {error} (check the --set planner.*, problem.* and env.* "
-                                "settings)") from error
-    if any("action_cost" not in c for c in experiment.cells):
+            groups = ", ".join(f"{g}.*" for g in SETTINGS_GROUPS)
+            raise SettingsError(f"{type(error).__name__}: {error} (check the --set {groups} settings)") from error
+    if any("action_cost" not in c for c in experiment.all_cells):
         settings["problem"]["reward_model"] = plain_config(Reward())  # Table I, unless a cell sets its cost
     return settings
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from . import paper
 from .tables import METRICS, POLICY_NAMES, fidelity_summary, group, summarize
 
-COLOURS = {"pomcp": "black", "ttc": "tab:blue", "random": "tab:red"}
+COLOURS = {"pomcp": "black", "pomcp-improved": "tab:green", "ttc": "tab:blue", "random": "tab:red"}
 PAPER_STYLE = {"linestyle": "--", "linewidth": 1.2, "alpha": 0.7}
 
 
@@ -78,8 +78,9 @@ def plot_threshold(records: Sequence[Mapping], path: Path) -> Path:
 
 
 def plot_density(records: Sequence[Mapping], path: Path) -> Path:
-    """Fig. 7: success rate, time to cross, braking and waiting time against traffic density, both policies."""
-    series = {p: [r for r in records if r["policy"] == p] for p in ("pomcp", "ttc")}
+    """Fig. 7: success rate, time to cross, braking and waiting time against traffic density, every policy run."""
+    series = {p: [r for r in records if r["policy"] == p] for p in POLICY_NAMES}
+    series = {p: rs for p, rs in series.items() if rs}
     return _grid_of_metrics(records, "density", "traffic density (vehicles/s)",
                             ("success_rate", "time_to_cross", "braking_time", "waiting_time"),
                             series, paper.DENSITY_SWEEP, path)
@@ -106,11 +107,12 @@ def plot_tradeoff(records: Sequence[Mapping], path: Path) -> Path:
 
 
 def plot_tables(records: Sequence[Mapping], path: Path) -> Path:
-    """Tables II and III as bars: each metric per policy and turn, ours with its interval, the paper's as a tick."""
+    """Tables II and III as bars: each metric per policy and turn, ours with its interval, the paper's as a tick
+    (where the paper has the policy)."""
     plt = pyplot()
     metrics = paper.METRICS
-    fig, axes = plt.subplots(1, len(metrics), figsize=(3 * len(metrics), 3.4))
-    groups = [(turn, policy) for turn in ("right", "left") for policy in ("pomcp", "ttc", "random")]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(3.4 * len(metrics), 3.6))
+    groups = [(turn, policy) for turn in ("right", "left") for policy in POLICY_NAMES]
     summary = summarize(records, ("turn", "policy"), metrics)
     for ax, metric in zip(axes, metrics, strict=True):
         for i, key in enumerate(groups):
@@ -118,7 +120,9 @@ def plot_tables(records: Sequence[Mapping], path: Path) -> Path:
                 e = summary[key][metric]
                 ax.bar(i, e.value, color=COLOURS[key[1]], alpha=0.7,
                        yerr=[[e.value - e.low], [e.high - e.value]], capsize=2)
-            ax.plot([i - 0.4, i + 0.4], [paper.TABLES[key[0]][key[1]][metric]] * 2, color="black", **PAPER_STYLE)
+            published = paper.TABLES[key[0]].get(key[1])
+            if published is not None:
+                ax.plot([i - 0.4, i + 0.4], [published[metric]] * 2, color="black", **PAPER_STYLE)
         ax.set_xticks(range(len(groups)), [f"{t[0].upper()} {POLICY_NAMES[p]}" for t, p in groups],
                       rotation=60, fontsize=7)
         ax.set_title(METRICS[metric].label, fontsize=9)

@@ -3,14 +3,16 @@
 A record is one episode's dict from a results file (see ``pomdpkit.results``) with the metrics of
 ``metrics.py`` under their plain keys. Means (times, in seconds) get a normal-approximation interval
 ``mean +- 1.96 s / sqrt(n)``; rates (collision, success, timeout, in percent) get the Wilson score interval, which
-stays inside [0, 100] and is informative at 0 % and 100 %.
+stays inside [0, 100] and is informative at 0 % and 100 %. The improved planner, which the paper does not have, is
+compared with the other policies by paired differences: episode i of every policy meets the same traffic (common
+random numbers), so the difference per episode has far less spread than two separate means.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import attrs
 import numpy as np
@@ -18,8 +20,11 @@ import numpy as np
 from . import paper
 
 Z95 = 1.959963984540054  # two-sided 95 % quantile of the standard normal
-POLICY_NAMES = {"pomcp": "POMCP-DPW", "ttc": "TTC", "random": "random"}
-"""Display names of the policies."""
+POLICY_NAMES = {"pomcp": "POMCP-DPW", "pomcp-improved": "POMCP-DPW improved", "ttc": "TTC", "random": "random"}
+"""Display names of the policies, in the tables' order."""
+IMPROVED = "pomcp-improved"
+IMPROVED_AGAINST = ("ttc", "pomcp")
+"""The policies the improved planner's paired differences are taken against."""
 
 
 @attrs.frozen
@@ -96,6 +101,22 @@ def estimate(records: Sequence[Mapping], metric: Metric) -> Estimate:
     return mean_estimate(values) if metric.kind == "mean" else rate_estimate(values)
 
 
+def paired_difference(records: Sequence[Mapping], baseline: Sequence[Mapping], key: str) -> Estimate:
+    """Mean over episode indices of ``records[i][key] - baseline[i][key]`` with its normal 95 % interval, over the
+    episodes both hold (same index, hence same seed and traffic); a pair with different seeds is an error."""
+    by_episode = {r["episode"]: r for r in baseline}
+    differences = []
+    for record in records:
+        other = by_episode.get(record["episode"])
+        if other is None:
+            continue
+        if other["seed"] != record["seed"]:
+            raise ValueError(f"episode {record['episode']} has seed {record['seed']} here and {other['seed']} in "
+                             "the baseline: not the same traffic, so not a paired comparison")
+        differences.append(float(record[key]) - float(other[key]))
+    return mean_estimate(differences)
+
+
 def group(records: Iterable[Mapping], keys: Sequence[str]) -> dict[tuple, list[Mapping]]:
     """Records grouped by the values of ``keys`` (e.g. ``("turn", "policy")``), groups in first-seen order and
     records within a group by episode, so that summaries do not depend on the order workers finished in."""
@@ -156,6 +177,36 @@ def _section(title: str, table: str) -> str:
     return f"## {title}\n\n{table}\n"
 
 
+def _by_policy(records: Iterable[Mapping]) -> dict[str, list[Mapping]]:
+    return {policy: rs for (policy,), rs in group(records, ("policy",)).items()}
+
+
+def _improvement_table(records: Sequence[Mapping], keys: Sequence[str],
+                       published: Callable[[tuple], float | None]) -> str:
+    """The improved planner's paired difference in time to cross against each of IMPROVED_AGAINST, and its
+    difference from the paper's published POMCP mean (``published(key)``, None where the paper has none), one group
+    of rows per value of ``keys`` (e.g. the density); empty without improved records."""
+    rows = []
+    for key, rs in sorted(group(records, keys).items(), key=lambda kv: kv[0]):
+        policies = _by_policy(rs)
+        if IMPROVED not in policies:
+            continue
+        for baseline in IMPROVED_AGAINST:
+            if baseline in policies:
+                d = paired_difference(policies[IMPROVED], policies[baseline], "time_to_cross")
+                rows.append([*map(str, key), f"{POLICY_NAMES[baseline]} (ours)", str(d.n), d.format("mean", 2)])
+        value = published(key)
+        if value is not None:
+            ours = estimate(policies[IMPROVED], METRICS["time_to_cross"])
+            shifted = Estimate(ours.value - value, ours.low - value, ours.high - value, ours.n)
+            rows.append([*map(str, key), f"{POLICY_NAMES['pomcp']} (paper: {value:g} s)", "unpaired",
+                         shifted.format("mean", 2)])
+    if not rows:
+        return ""
+    header = [*keys, "against", "episode pairs", f"{POLICY_NAMES[IMPROVED]} minus it: time to cross (s)"]
+    return markdown_table(header, rows)
+
+
 def _policy_table(records: Sequence[Mapping], turn: str, metrics: Sequence[str]) -> str:
     summary = summarize([r for r in records if r["turn"] == turn], ("policy",), metrics)
     order = list(POLICY_NAMES)
@@ -204,6 +255,11 @@ def _fidelity_table(records: Sequence[Mapping]) -> str:
     return markdown_table([*header, "paper"], rows)
 
 
+PAIRED_NOTE = ("Against our runs, paired by episode (episode i of every policy meets the same traffic): the mean "
+               "difference with its 95 % normal interval; against the paper's published mean, our mean minus it "
+               "with our interval. Negative: the improved planner crosses faster.\n\n")
+
+
 def report_markdown(experiment, records: Sequence[Mapping]) -> str:
     """The Markdown report of an experiment (an ``experiments.Experiment``) from its records."""
     lines = [f"# {experiment.name}: {experiment.description}\n"]
@@ -216,8 +272,13 @@ def report_markdown(experiment, records: Sequence[Mapping]) -> str:
     name, metrics = experiment.name, experiment.metrics
     if name == "tables":
         for table, turn in (("Table II", "right"), ("Table III", "left")):
-            if any(r["turn"] == turn for r in records):
-                lines.append(_section(f"{table}: {turn} turn, density 0.2", _policy_table(records, turn, metrics)))
+            ours = [r for r in records if r["turn"] == turn]
+            if ours:
+                lines.append(_section(f"{table}: {turn} turn, density 0.2", _policy_table(ours, turn, metrics)))
+            paired = _improvement_table(ours, (), lambda _, t=turn: paper.TABLES[t]["pomcp"]["time_to_cross"])
+            if paired:
+                lines.append(_section(f"{table}, the improved planner on the same traffic ({turn} turn)",
+                                      PAIRED_NOTE + paired))
     elif name == "threshold":
         curves = {(): paper.THRESHOLD_SWEEP}
         lines.append(_section("Fig. 5: TTC policy by threshold (s), right turn, density 0.2",
@@ -233,6 +294,10 @@ def report_markdown(experiment, records: Sequence[Mapping]) -> str:
         curves = {(p,): c for p, c in paper.DENSITY_SWEEP.items()}
         lines.append(_section("Fig. 7: by traffic density (vehicles/s), right turn",
                               _sweep_table(records, ("policy", "density"), metrics, curves)))
+        curve = paper.DENSITY_SWEEP["pomcp"]["time_to_cross"]
+        paired = _improvement_table(records, ("density",), lambda key: paper_value(curve, key[0]))
+        if paired:
+            lines.append(_section("Fig. 7, the improved planner on the same traffic, by density", PAIRED_NOTE + paired))
     elif name == "fidelity":
         lines.append(_section("Prediction error of the planning model against SUMO", _fidelity_table(records)))
     else:
