@@ -23,7 +23,7 @@ import attrs
 from pomdpkit import POMDP
 
 from .estimators import SpaceSampler, has_terminal_states
-from .params import WideningParams
+from .params import WideningParams, backend_name
 from .pomcp import POMCPPlanner
 from .tree import SearchTree, observation_key, same_action
 
@@ -33,12 +33,27 @@ _UNIFORM_BLOCK = 1024
 @attrs.frozen(init=False, eq=False)
 class DPWSolver(WideningParams):
     """POMCP-DPW. Defaults as :class:`POMCPSolver` plus k_observation 10, alpha_observation 0.5 (and the same for
-    actions); see :class:`WideningParams`."""
+    actions); see :class:`WideningParams`.
+
+    ``backend``: "python" simulates with the problem's ``step``; "numba" searches in one compiled call per
+    decision with the problem's ``compiled_model()`` and the rollout's ``compiled_leaf`` (same algorithm, see
+    :mod:`pomdpkit.solvers.compiled_dpw`); "auto" (default) uses numba when it applies, else python.
+    """
 
     description = "POMCP-DPW: POMCP with double progressive widening for continuous observations and actions"
 
+    backend: str = attrs.field(default="auto", validator=backend_name)
+
     def solve(self, problem: POMDP) -> DPWPlanner:
         """A planner for ``problem`` (needs ``step``; actions finite, or a space when widening actions)."""
+        if self.backend != "python":
+            from .compiled_dpw import CompiledDPWPlanner, compiled_search_parts
+
+            parts = compiled_search_parts(self, problem)
+            if not isinstance(parts, str):
+                return CompiledDPWPlanner(self, problem, *parts)
+            if self.backend == "numba":
+                raise ValueError(f"backend='numba' does not apply to {type(problem).__name__}: {parts}")
         return DPWPlanner(self, problem)
 
 

@@ -88,6 +88,15 @@ def _optional_callable(instance, attribute, value):
         raise ValueError(f"{attribute.name} must be a callable (state, rng) -> action or None, got {value!r}")
 
 
+BACKENDS = ("auto", "python", "numba")
+"""What runs a tree search's simulations: "python" (the problem's ``step``), "numba" (compiled kernels) or "auto"."""
+
+
+def backend_name(instance, attribute, value):
+    if value not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(map(repr, BACKENDS))}, got {value!r}")
+
+
 class _KeywordsOnly:
     """``__init__(**params)``: unknown names fail with a did-you-mean before attrs validates the values."""
 

@@ -23,17 +23,9 @@ from pomdpkit import POMDP
 
 from .estimators import has_terminal_states
 from .export import TreeView
-from .params import TreeSearchParams
+from .params import BACKENDS, TreeSearchParams, backend_name  # noqa: F401  (BACKENDS: re-exported)
 from .planner import OnlinePlanner, require_planning_model, state_sampler
 from .tree import SearchTree, observation_key
-
-
-def _backend_name(instance, attribute, value):
-    if value not in BACKENDS:
-        raise ValueError(f"backend must be one of {', '.join(map(repr, BACKENDS))}, got {value!r}")
-
-
-BACKENDS = ("auto", "python", "numba")
 
 
 @attrs.frozen(init=False, eq=False)
@@ -47,7 +39,7 @@ class POMCPSolver(TreeSearchParams):
 
     description = "POMCP: UCB1 Monte Carlo tree search over histories with particle beliefs (Silver & Veness 2010)"
 
-    backend: str = attrs.field(default="auto", validator=_backend_name)
+    backend: str = attrs.field(default="auto", validator=backend_name)
 
     def solve(self, problem: POMDP) -> OnlinePlanner:
         """A planner for ``problem`` (needs finite actions and ``step``)."""

@@ -66,10 +66,9 @@ def test_problem_step_is_the_same_with_and_without_kernels_and_reproducible():
 
 def test_path_pose_kernel_matches_the_geometry():
     for p in PROBLEMS.values():
-        table = p._model_vector[K.PATH:].reshape(-1, 4)
         for s in np.concatenate([np.linspace(-1, p.path.length + 1, 301), p.path.s]):
             x, y, theta = p.path.pose(s)
-            assert K.path_pose(table, s) == pytest.approx((float(x), float(y), float(theta)), abs=1e-12)
+            assert K.path_pose(p._model_vector, s) == pytest.approx((float(x), float(y), float(theta)), abs=1e-12)
 
 
 @pytest.mark.parametrize("s, v, a, expected", [

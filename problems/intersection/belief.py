@@ -79,6 +79,13 @@ class TJunctionBelief(Distribution):
             vector = self._sample_numpy(noise)
         return TJunctionState(vector, self.ids)
 
+    def sample_vectors(self, count: int, rng: np.random.Generator) -> np.ndarray:
+        """``count`` state vectors drawn as by :meth:`sample`, shape (count, HEADER + CAR_FIELDS * n)."""
+        if self._kernels is not None:
+            return self._kernels.sample_states(self._header, self.tracks.means, self._factors, self._cumulative,
+                                               count, rng)
+        return np.stack([self.sample(rng).vector for _ in range(count)])
+
     def _sample_numpy(self, noise: np.ndarray) -> np.ndarray:
         """``kernels.sample_state`` in numpy: the mode inverts the cumulative probabilities at Phi(noise[:, 6])."""
         u = ndtr(noise[:, NOISE_MODE])

@@ -1,5 +1,8 @@
 """Compiled (numba) kernels of the T-junction's hot path: the generative step, the TTC rollout, belief sampling.
 
+Distances are compared squared and lengths taken as sqrt(x^2 + y^2), not ``math.hypot`` (4x slower here; the
+values agree with the reference's ``np.hypot`` to the last bit or two).
+
 These are the loops of ``reference.py`` (the readable definition; the tests check both agree number for number)
 and of the TTC rule in ``policies.py``. Noise comes in as arrays of standard normals (layout in ``state.py``) that
 the caller draws from its ``numpy.random.Generator``: handing a Generator itself to a numba function costs ~25 us
@@ -11,6 +14,7 @@ vector, the *model* (built by :func:`pack_model`):
 - ``[0, N_PARAMS)``: the scalars indexed below (``DT``, ``MAX_SPEED``, ...);
 - ``[THRESHOLDS, +2)``: per current mode, the normal draw below which the next mode is CV;
 - ``[DYNAMICS, +144)``: (2, 2, 6, 6): per mode (CV, CA) the transition matrix F and the noise factor S (S S^T = Q);
+- ``[NOISE_COLUMNS, +12)``: (2, 6): per mode, 1 where a column of S is not zero (its normal is drawn), else 0;
 - ``[PATH, end)``: (k, 4): the ego path's vertices, rows [s, x, y, heading of the segment starting there].
 
 The TTC rule's constants are a second small vector, the *policy* (:func:`pack_policy`).
@@ -38,6 +42,7 @@ from .state import (
     RUNNING,
     STATUS,
     TIME,
+    TRANSITION_NOISE,
 )
 
 # --- the model vector ---------------------------------------------------------------------------------------
@@ -48,7 +53,8 @@ ACCELERATION_VALUES = 16  # four entries: ACCELERATIONS
 N_PARAMS = 20
 THRESHOLDS = N_PARAMS
 DYNAMICS = THRESHOLDS + 2
-PATH = DYNAMICS + 2 * 2 * 6 * 6
+NOISE_COLUMNS = DYNAMICS + 2 * 2 * 6 * 6
+PATH = NOISE_COLUMNS + 2 * 6
 
 # --- the policy vector ----------------------------------------------------------------------------------------
 TTC_THRESHOLD, STOP_LINE_S, IDM_MAX_ACCELERATION, IDM_DESIRED_SPEED, IDM_DELTA = 0, 1, 2, 3, 4
@@ -72,7 +78,8 @@ def pack_model(problem) -> np.ndarray:
     F, S, thresholds = problem.motion_arrays
     dynamics = np.stack([F, S], axis=1)
     table = np.column_stack([path.s, path.points, np.append(path.headings, path.headings[-1])])
-    return np.concatenate([p, thresholds, dynamics.reshape(-1), table.reshape(-1)])
+    used = np.any(S != 0.0, axis=1).astype(float)  # (2, 6): the columns of each mode's S that are not zero
+    return np.concatenate([p, thresholds, dynamics.reshape(-1), used.reshape(-1), table.reshape(-1)])
 
 
 def pack_policy(threshold: float, stop_line_s: float, max_acceleration: float, desired_speed: float,
@@ -82,16 +89,6 @@ def pack_policy(threshold: float, stop_line_s: float, max_acceleration: float, d
     p[TTC_THRESHOLD], p[STOP_LINE_S] = threshold, stop_line_s
     p[IDM_MAX_ACCELERATION], p[IDM_DESIRED_SPEED], p[IDM_DELTA] = max_acceleration, desired_speed, delta
     return p
-
-
-@njit(cache=True)
-def _dynamics(model):
-    return model[DYNAMICS:PATH].reshape((2, 2, 6, 6))
-
-
-@njit(cache=True)
-def _path(model):
-    return model[PATH:].reshape((-1, 4))
 
 
 @njit(cache=True)
@@ -105,23 +102,28 @@ def advance_ego(s, v, a, dt, max_speed):
 
 
 @njit(cache=True)
-def path_pose(path, s):
-    """(x, y, theta) at arc length s of the path table, as ``geometry.Path.pose``."""
-    k = path.shape[0]
-    if s <= path[0, 0]:
-        return path[0, 1], path[0, 2], path[0, 3]
-    if s >= path[k - 1, 0]:
-        return path[k - 1, 1], path[k - 1, 2], path[k - 2, 3]
-    lo, hi = 0, k - 1  # invariant: path[lo, 0] <= s < path[hi, 0]
+def path_pose(model, s):
+    """(x, y, theta) at arc length s of the model's path table, as ``geometry.Path.pose``.
+
+    The table is read in place (``model[PATH + 4 * i + j]``): a reshaped view of it costs ~70 ns per call here,
+    as much as the rest of this function."""
+    k = (model.shape[0] - PATH) // 4
+    if s <= model[PATH]:
+        return model[PATH + 1], model[PATH + 2], model[PATH + 3]
+    last = PATH + 4 * (k - 1)
+    if s >= model[last]:
+        return model[last + 1], model[last + 2], model[last - 1]
+    lo, hi = 0, k - 1  # invariant: s(lo) <= s < s(hi)
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if path[mid, 0] <= s:
+        if model[PATH + 4 * mid] <= s:
             lo = mid
         else:
             hi = mid
-    f = (s - path[lo, 0]) / (path[hi, 0] - path[lo, 0])
-    return (path[lo, 1] + f * (path[hi, 1] - path[lo, 1]), path[lo, 2] + f * (path[hi, 2] - path[lo, 2]),
-            path[lo, 3])
+    a, b = PATH + 4 * lo, PATH + 4 * hi
+    f = (s - model[a]) / (model[b] - model[a])
+    return (model[a + 1] + f * (model[b + 1] - model[a + 1]), model[a + 2] + f * (model[b + 2] - model[a + 2]),
+            model[a + 3])
 
 
 @njit(cache=True)
@@ -157,12 +159,11 @@ def rectangles_overlap(ax, ay, a_theta, bx, by, b_theta, half_length, half_width
 def transition(state, action_index, noise, model):
     """Next state vector and reward (``reference.reference_transition``); ``noise`` (n, >= TRANSITION_NOISE)."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
-    dynamics, path = _dynamics(model), _path(model)
     nxt = np.empty_like(state)
     a = model[ACCELERATION_VALUES + action_index]
     s, v = advance_ego(state[EGO_S], state[EGO_V], a, model[DT], model[MAX_SPEED])
     nxt[EGO_S], nxt[EGO_V], nxt[EGO_A], nxt[TIME] = s, v, a, state[TIME] + model[DT]
-    ex, ey, etheta = path_pose(path, s)
+    ex, ey, etheta = path_pose(model, s)
     e_sin, e_cos = math.sin(etheta), math.cos(etheta)
     ex -= model[CAR_HALF_LENGTH] * e_sin  # the ego's centre, half a car behind its front bumper
     ey -= model[CAR_HALF_LENGTH] * e_cos
@@ -170,16 +171,16 @@ def transition(state, action_index, noise, model):
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         mode = 0 if noise[i, NOISE_MODE] < model[THRESHOLDS + int(state[base + MODE])] else 1
-        F, S = dynamics[mode, 0], dynamics[mode, 1]
+        f = DYNAMICS + 72 * mode  # F of this mode at f + 6 r + c, its noise factor S 36 entries on
         for r in range(6):
             total = 0.0
             for c in range(6):
-                total += F[r, c] * state[base + c] + S[r, c] * noise[i, c]
+                total += model[f + 6 * r + c] * state[base + c] + model[f + 36 + 6 * r + c] * noise[i, c]
             nxt[base + r] = total
         nxt[base + MODE] = mode
         if not collided:
             vx, vy = nxt[base + 1], nxt[base + 4]
-            speed = math.hypot(vx, vy)
+            speed = math.sqrt(vx * vx + vy * vy)
             c_sin, c_cos = (vx / speed, vy / speed) if speed > 0.0 else (0.0, 1.0)  # heading atan2(vx, vy)
             collided = footprints_overlap(ex, ey, e_sin, e_cos, nxt[base], nxt[base + 3], c_sin, c_cos,
                                           model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH])
@@ -204,7 +205,7 @@ def measure(state, noise, model):
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         x, vx, y, vy = state[base], state[base + 1], state[base + 3], state[base + 4]
-        if math.hypot(x, y) > model[SENSOR_RANGE]:
+        if x * x + y * y > model[SENSOR_RANGE] ** 2:
             continue
         rows[m, 0] = x + model[SIGMA_POSITION] * noise[i, NOISE_SENSOR]
         rows[m, 1] = y + model[SIGMA_POSITION] * noise[i, NOISE_SENSOR + 1]
@@ -316,14 +317,14 @@ def conflicting_time_to_collision(state, model, lanes):
     """:func:`min_time_to_collision` over the cars of the conflicting lanes only (``lanes`` 1: the near lane,
     y < 0; 2: both)."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
-    ego_x, _, theta = path_pose(_path(model), state[EGO_S])
+    ego_x, _, theta = path_pose(model, state[EGO_S])
     ego_vx = state[EGO_V] * math.sin(theta)
     near_only = lanes < 2.0
     best = np.inf
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         x, vx, y = state[base], state[base + 1], state[base + 3]
-        if (near_only and y >= 0.0) or math.hypot(x, y) > model[SENSOR_RANGE]:
+        if (near_only and y >= 0.0) or x * x + y * y > model[SENSOR_RANGE] ** 2:
             continue
         dx = x - ego_x
         closing = -(vx - ego_vx) if dx > 0.0 else vx - ego_vx
@@ -341,23 +342,22 @@ def path_obstacle(state, model, policy):
     lookahead, 1 m steps) that lies within ``clearance`` of a car's centre line, and that car's speed along the
     path there (m/s, >= 0); (inf, 0) when the path ahead is clear."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
-    path = _path(model)
     s_front, lookahead, clearance = state[EGO_S], policy[Y_LOOKAHEAD], policy[Y_CLEARANCE]
     half = model[CAR_HALF_LENGTH]
-    fx, fy, _ = path_pose(path, s_front)
+    fx, fy, _ = path_pose(model, s_front)
     best_gap, best_speed = np.inf, 0.0
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         x, vx, y, vy = state[base], state[base + 1], state[base + 3], state[base + 4]
-        if math.hypot(x - fx, y - fy) > lookahead + half + clearance:
+        if (x - fx) ** 2 + (y - fy) ** 2 > (lookahead + half + clearance) ** 2:
             continue
-        speed = math.hypot(vx, vy)
+        speed = math.sqrt(vx * vx + vy * vy)
         ux, uy = (vx / speed, vy / speed) if speed > 0.1 else (1.0, 0.0)  # a stopped car lies along its lane
         k = 0.0
         while k <= lookahead and k < best_gap:
-            px, py, theta = path_pose(path, s_front + k)
+            px, py, theta = path_pose(model, s_front + k)
             along = min(max((px - x) * ux + (py - y) * uy, -half), half)
-            if math.hypot(px - x - along * ux, py - y - along * uy) < clearance:
+            if (px - x - along * ux) ** 2 + (py - y - along * uy) ** 2 < clearance * clearance:
                 best_gap = k
                 best_speed = max(vx * math.sin(theta) + vy * math.cos(theta), 0.0)
                 break
@@ -423,3 +423,74 @@ def yielding_rollout(state, depth, noise, model, policy):
     if policy[Y_TAIL] > 0.0 and state[STATUS] == RUNNING:
         total += free_road_tail(state[EGO_S], state[EGO_V], weight, model, policy)
     return total
+
+
+# --- the compiled model (``pomdpkit.compiled``): what the compiled POMCP-DPW calls ---------------------------------
+@njit(cache=True)
+def draw_noise(state, steps, rng, model):
+    """Standard normals for ``steps`` transitions from ``state``, (steps, n, TRANSITION_NOISE), drawing only those
+    the transitions read: each car's mode draw, then the columns its next mode's S uses (the rest stay 0).
+
+    A car's mode sequence depends on its mode draws alone, so it is known before its process noise is drawn.
+    Equal in distribution to a full draw (a zero column of S multiplies its normal by 0) and ~30 % cheaper:
+    a CV car uses 4 of the 6 process-noise columns."""
+    n = (state.shape[0] - HEADER) // CAR_FIELDS
+    noise = np.zeros((steps, n, TRANSITION_NOISE))
+    for i in range(n):
+        mode = int(state[HEADER + CAR_FIELDS * i + MODE])
+        for t in range(steps):
+            z = rng.standard_normal()
+            noise[t, i, NOISE_MODE] = z
+            mode = 0 if z < model[THRESHOLDS + mode] else 1
+            used = NOISE_COLUMNS + 6 * mode
+            for c in range(6):
+                if model[used + c] != 0.0:
+                    noise[t, i, c] = rng.standard_normal()
+    return noise
+
+
+@njit(cache=True)
+def search_step(state, action_index, rng, data):
+    """``CompiledModel.step``: the transition with its noise drawn from ``rng``; ``data`` = (model vector,).
+    The observation key is -1 (continuous) while a car is in sensor range (its position is observed with
+    noise), else 0: the ego alone is observed, exactly, so such observations from one history are all equal."""
+    model = data[0]
+    n = (state.shape[0] - HEADER) // CAR_FIELDS
+    nxt, reward = transition(state, action_index, draw_noise(state, 1, rng, model)[0], model)
+    key = 0
+    for i in range(n):
+        base = HEADER + CAR_FIELDS * i
+        if nxt[base] ** 2 + nxt[base + 3] ** 2 <= model[SENSOR_RANGE] ** 2:
+            key = -1
+            break
+    return nxt, reward, key
+
+
+@njit(cache=True)
+def search_is_terminal(state, data):
+    """``CompiledModel.is_terminal``: collided or crossed."""
+    return state[STATUS] != RUNNING
+
+
+@njit(cache=True)
+def ttc_leaf(state, depth, rng, data):
+    """``CompiledLeaf.estimate`` of the TTC rollout; ``data`` = (model vector, policy vector)."""
+    return ttc_rollout(state, depth, draw_noise(state, depth, rng, data[0]), data[0], data[1])
+
+
+@njit(cache=True)
+def yielding_leaf(state, depth, rng, data):
+    """``CompiledLeaf.estimate`` of the yielding rollout for min(depth, rollout steps) steps plus its tail;
+    ``data`` = (model vector, yielding vector, [rollout steps])."""
+    steps = min(depth, int(data[2][0]))
+    return yielding_rollout(state, steps, draw_noise(state, steps, rng, data[0]), data[0], data[1])
+
+
+@njit(cache=True)
+def sample_states(header, means, factors, cumulative, count, rng):
+    """``count`` state vectors (count, HEADER + CAR_FIELDS * n) drawn by :func:`sample_state` from ``rng``."""
+    n = cumulative.shape[0]
+    out = np.empty((count, HEADER + CAR_FIELDS * n))
+    for k in range(count):
+        out[k, :] = sample_state(header, means, factors, cumulative, rng.standard_normal((n, TRANSITION_NOISE)))
+    return out

@@ -36,6 +36,7 @@ import attrs
 import numpy as np
 
 from pomdpkit import POMDP, Distribution, Step
+from pomdpkit.compiled import CompiledModel
 
 from . import reference
 from .dynamics import MotionModel, SensorModel, car_imm
@@ -195,11 +196,33 @@ class TJunction(POMDP):
         ids = tuple(i for i, keep in zip(state.ids, in_range, strict=True) if keep)
         return Observation(state.ego, ids, rows[in_range], state.time)
 
+    def compiled_model(self) -> CompiledModel | None:
+        """The model as compiled kernels (``pomdpkit.compiled``) for the compiled POMCP-DPW; None without numba
+        or with ``use_kernels=False``."""
+        kernels = self._kernels
+        if kernels is None:
+            return None
+        return CompiledModel(step=kernels.search_step, is_terminal=kernels.search_is_terminal,
+                             data=(self._model_vector,), actions=ACCELERATIONS, sample_states=_sample_vectors,
+                             from_vector=_state_of_vector)
+
     def default_updater(self):
         """The IMM belief updater (``belief.TJunctionUpdater``): exact ego plus one IMM track per observed car."""
         from .belief import TJunctionUpdater
 
         return TJunctionUpdater(self)
+
+
+def _sample_vectors(belief, count: int, rng: np.random.Generator) -> np.ndarray:
+    """``count`` state vectors from a ``TJunctionBelief`` (or any distribution over ``TJunctionState``)."""
+    sample_vectors = getattr(belief, "sample_vectors", None)
+    if sample_vectors is not None:
+        return sample_vectors(count, rng)
+    return np.stack([belief.sample(rng).vector for _ in range(count)])
+
+
+def _state_of_vector(vector: np.ndarray) -> TJunctionState:
+    return TJunctionState(np.array(vector, dtype=float), tuple(range((len(vector) - HEADER) // CAR_FIELDS)))
 
 
 def _fast_ego(s: float, v: float, a: float) -> EgoState:

@@ -39,6 +39,7 @@ import numpy as np
 
 import pomdpkit
 from pomdpkit import Policy, RandomPolicy
+from pomdpkit.compiled import CompiledLeaf
 
 from .reward import ACCELERATIONS
 from .state import CAR_FIELDS, EGO_S, EGO_V, HEADER, RUNNING, STATUS, TRANSITION_NOISE
@@ -120,6 +121,7 @@ class TTCRolloutEstimator:
         self._model = kernels.pack_model(problem)
         self._policy = kernels.pack_policy(self.threshold, problem.stop_line_s, self.idm.max_acceleration,
                                            self.idm.desired_speed, self.idm.delta)
+        self.compiled_leaf = CompiledLeaf(kernels.ttc_leaf, (self._model, self._policy))  # for the compiled DPW
 
     def __call__(self, state, depth_remaining: int, rng: np.random.Generator) -> float:
         vector = state.vector
@@ -267,6 +269,8 @@ class YieldingRolloutEstimator:
         self._rollout = kernels.yielding_rollout
         self._model = kernels.pack_model(problem)
         self._policy = self.parameters.pack(problem)
+        self.compiled_leaf = CompiledLeaf(kernels.yielding_leaf,  # for the compiled DPW
+                                          (self._model, self._policy, np.array([float(self.rollout_steps)])))
 
     def __call__(self, state, depth_remaining: int, rng: np.random.Generator) -> float:
         vector = state.vector

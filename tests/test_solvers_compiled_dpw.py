@@ -1,0 +1,161 @@
+"""The compiled POMCP-DPW (``backend="numba"``): the same search as the Python backend.
+
+- exactly the same root statistics on a deterministic problem (no randomness left to differ);
+- the same decisions in distribution on the T-junction (root values and action frequencies, fixed seeds);
+- progressive widening within ceil(k N^alpha), same seed same tree, and the backend choice explained.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from numba import njit
+
+from pomdpkit import POMDP, Deterministic, Step
+from pomdpkit.compiled import CompiledLeaf, CompiledModel
+from pomdpkit.problems.intersection import TJunction, paper_planner
+from pomdpkit.problems.intersection.policies import TTCRolloutEstimator
+from pomdpkit.solvers import DPWSolver
+
+GOAL, STEP_COST, GOAL_REWARD = 4.0, -1.0, 10.0
+
+
+@njit(cache=True)
+def corridor_step(state, action_index, rng, data):
+    """Walk along a line: action 0 steps back, action 1 forward; the goal at +4 ends the walk."""
+    nxt = state.copy()
+    nxt[0] = state[0] + (1.0 if action_index == 1 else -1.0)
+    reward = STEP_COST
+    if nxt[0] >= GOAL:
+        nxt[1] = 1.0
+        reward += GOAL_REWARD
+    return nxt, reward, int(nxt[0] + 100.0)  # the position, observed exactly: a discrete key
+
+
+@njit(cache=True)
+def corridor_is_terminal(state, data):
+    return state[1] != 0.0
+
+
+@njit(cache=True)
+def corridor_leaf(state, depth, rng, data):
+    return data[0][0] * (GOAL - state[0])  # a deterministic heuristic: the same in both backends
+
+
+class Corridor(POMDP):
+    """A deterministic walk with exact observations, with both a Python step and a compiled model."""
+
+    discount = 0.95
+
+    def actions(self, state=None):
+        return (-1.0, 1.0)
+
+    def initial_state(self):
+        return Deterministic((0.0, 0.0))
+
+    def is_terminal(self, state):
+        return state[1] != 0.0
+
+    def step(self, state, action, rng):
+        nxt, reward, key = corridor_step(np.array(state), 1 if action > 0 else 0, rng, ())
+        return Step((float(nxt[0]), float(nxt[1])), key, reward)
+
+    def compiled_model(self):
+        return CompiledModel(corridor_step, corridor_is_terminal, (), self.actions(), _corridor_roots, tuple)
+
+
+def _corridor_roots(belief, count, rng):
+    return np.tile(np.array(belief.sample(rng), dtype=float), (count, 1))
+
+
+class CorridorLeaf:
+    """The leaf heuristic in Python and compiled: -0.5 per metre to the goal."""
+
+    compiled_leaf = CompiledLeaf(corridor_leaf, (np.array([-0.5]),))
+
+    def __call__(self, state, depth_remaining, rng):
+        return -0.5 * (GOAL - state[0])
+
+
+@pytest.mark.parametrize("queries", [1, 7, 300])
+def test_deterministic_problem_gives_identical_root_statistics(queries):
+    problem = Corridor()
+    belief = problem.initial_state()
+    infos = {}
+    for backend in ("python", "numba"):
+        solver = DPWSolver(tree_queries=queries, depth=8, exploration_constant=3.0, k_observation=2.0,
+                           alpha_observation=0.5, rollout=CorridorLeaf(), seed=0, backend=backend)
+        planner = solver.solve(problem)
+        assert planner.backend == backend
+        infos[backend] = planner.action_info(belief)
+    (a_py, info_py), (a_nb, info_nb) = infos["python"], infos["numba"]
+    assert a_py == a_nb
+    assert info_py["max_depth"] == info_nb["max_depth"]
+    for x, y in zip(info_py["actions"], info_nb["actions"], strict=True):
+        assert x["action"] == y["action"] and x["n"] == y["n"]
+        assert x["q"] == pytest.approx(y["q"], abs=1e-12)
+
+
+@pytest.fixture(scope="module")
+def tjunction():
+    problem = TJunction(turn="left", n_cars=4)
+    return problem, problem.default_updater().initialize(problem.initial_state())
+
+
+def test_tjunction_decisions_match_the_python_backend_in_distribution(tjunction):
+    """100 decisions per backend (300 queries each, seeds 0..99) on one belief: the root value (visit-weighted
+    mean return) agrees within 4 standard errors, and so do the frequencies of the chosen actions."""
+    problem, belief = tjunction
+    values, chosen = {}, {}
+    for backend in ("python", "numba"):
+        v, counts = [], np.zeros(4)
+        for seed in range(100):
+            planner = paper_planner(problem, seed=seed, tree_queries=300, backend=backend)
+            action, info = planner.action_info(belief)
+            n = np.array([x["n"] for x in info["actions"]])
+            q = np.array([x["q"] for x in info["actions"]])
+            v.append((n * q).sum() / n.sum())
+            counts[problem.actions().index(action)] += 1
+        values[backend], chosen[backend] = np.array(v), counts
+    se = math.hypot(*(x.std(ddof=1) / math.sqrt(len(x)) for x in values.values()))
+    assert abs(values["python"].mean() - values["numba"].mean()) < 4 * se
+    p_py, p_nb = chosen["python"] / 100, chosen["numba"] / 100
+    pooled = (p_py + p_nb) / 2
+    assert np.all(np.abs(p_py - p_nb) <= 4 * np.sqrt(2 * pooled * (1 - pooled) / 100) + 1e-12)
+
+
+def test_same_seed_same_decision_and_tree(tjunction):
+    problem, belief = tjunction
+    runs = [paper_planner(problem, seed=5, tree_queries=400, tree_in_info=True).action_info(belief) for _ in range(2)]
+    assert runs[0][0] == runs[1][0]
+    assert runs[0][1]["actions"] == runs[1][1]["actions"]
+    assert runs[0][1]["tree"].to_dict() == runs[1][1]["tree"].to_dict()
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(k=st.floats(0.3, 12.0), alpha=st.floats(0.0, 1.0), queries=st.integers(1, 300), seed=st.integers(0, 10**6),
+       init_n=st.integers(0, 2))
+def test_compiled_widening_never_exceeds_ceil_k_n_alpha(tjunction, k, alpha, queries, seed, init_n):
+    problem, belief = tjunction
+    planner = paper_planner(problem, seed=seed, tree_queries=queries, k_observation=k, alpha_observation=alpha,
+                            init_n=init_n)
+    assert planner.backend == "numba"
+    planner.action_info(belief)
+    tree = planner._tree
+    used = tree.n_histories * tree.n_actions
+    children, visits = tree.a_children[:used], tree.a_visits[:used]
+    assert np.all(children <= np.ceil(k * visits.astype(float) ** alpha))
+    assert tree.n_histories == 1 + children.sum()
+
+
+def test_backend_choice_is_explained(tjunction):
+    problem, _ = tjunction
+    assert paper_planner(problem, seed=0).backend == "numba"
+    python_rollout = lambda state, depth, rng: 0.0  # noqa: E731 (a plain Python leaf value)
+    assert DPWSolver(rollout=python_rollout, seed=0).solve(problem).backend == "python"
+    with pytest.raises(ValueError, match="compiled_leaf"):
+        DPWSolver(rollout=python_rollout, backend="numba").solve(problem)
+    with pytest.raises(ValueError, match="compiled_model"):
+        DPWSolver(rollout=TTCRolloutEstimator(problem), backend="numba").solve(TJunction(use_kernels=False))
