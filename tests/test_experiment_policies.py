@@ -16,7 +16,7 @@ ROWS = {p: next(c for c in TABLES.cells if c["policy"] == p) for p in ("pomcp", 
 
 def test_planner_settings_apply_to_both_rows_unless_scoped():
     overrides = {"planner": {"tree_queries": 500, "depth": 20},
-                 "pomcp-improved": {"depth": 30, "rollout.lookahead": 40.0}}
+                 "pomcp-improved": {"depth": 30, "rollout": {"lookahead": 40.0}}}
     effective = experiment_config(TABLES, 0, overrides)["effective"]
     paper, improved = effective["pomcp"], effective["pomcp-improved"]
     assert (paper["tree_queries"], paper["depth"]) == (500, 20)
@@ -75,8 +75,18 @@ def test_every_planner_parameter_is_bound_to_the_configuration(row, key, value):
     """Configurations that differ only in one parameter of one row differ in that row's effective settings (so a
     results file of the other is refused, naming the key), and only there."""
     default = experiment_config(TABLES, 0, {})
-    changed = experiment_config(TABLES, 0, {row: {key: value}})
-    assert set(differing_keys(default, changed)) == {f"{row}.{key}", f"effective.{row}.{key}"}
+    setting = {"rollout": {key.removeprefix("rollout."): value}} if key.startswith("rollout.") else {key: value}
+    changed = experiment_config(TABLES, 0, {row: setting})
+    group_key = key.split(".")[0]  # the default configuration's group is empty, so a new group differs as a whole
+    assert set(differing_keys(default, changed)) == {f"{row}.{group_key}", f"effective.{row}.{key}"}
+
+
+def test_the_shared_rollout_settings_merge_with_a_rows_own():
+    overrides = {"planner": {"rollout": {"threshold": 3.0}}, "pomcp-improved": {"rollout": {"lookahead": 40.0}}}
+    effective = experiment_config(TABLES, 0, overrides)["effective"]
+    assert effective["pomcp"]["rollout"]["threshold"] == 3.0
+    assert (effective["pomcp-improved"]["rollout"]["threshold"], effective["pomcp-improved"]["rollout"]["lookahead"]
+            ) == (3.0, 40.0)
 
 
 def test_ttc_parameters_are_bound():
@@ -99,10 +109,10 @@ def test_a_selection_is_configured_as_its_whole_experiment():
 
 @pytest.mark.parametrize(("name", "overrides", "message"), [
     ("tables", {"planner": {"preset": "improved"}}, "the improved one pomcp-improved"),
-    ("tables", {"planner": {"rollout.lookahead": 40.0}}, "rollout.lookahead: not a parameter of pomcp's "
+    ("tables", {"planner": {"rollout": {"lookahead": 40.0}}}, "rollout.lookahead: not a parameter of pomcp's "
                                                          "TTCRolloutEstimator"),
-    ("tables", {"pomcp-improved": {"rollout.lookahaed": 40.0}}, "it has clearance, comfort_deceleration"),
-    ("tables", {"pomcp-improved": {"rollout.lookahead": -1.0}}, "'lookahead' must be > 0"),
+    ("tables", {"pomcp-improved": {"rollout": {"lookahaed": 40.0}}}, "it has clearance, comfort_deceleration"),
+    ("tables", {"pomcp-improved": {"rollout": {"lookahead": -1.0}}}, "'lookahead' must be > 0"),
     ("threshold", {"pomcp": {"depth": 3}}, "the pomcp.\\* settings would change nothing: threshold runs the "
                                            "policies ttc"),
     ("threshold", {"planner": {"depth": 3}}, "planner.\\* settings would change nothing"),

@@ -201,8 +201,9 @@ def test_resume_and_refusal_through_the_experiment_runner(tmp_path):
 def test_a_yielding_parameter_change_refuses_the_old_file(tmp_path):
     run_small(tmp_path, "tables", episodes=1)
     with pytest.raises(ResultsFileError, match="effective.pomcp-improved.rollout.lookahead: file has 30.0, this run "
-                                               "has 40.0"):
-        run_small(tmp_path, "tables", episodes=1, overrides={"pomcp-improved": {"rollout.lookahead": 40.0}})
+                                               "has 40.0; pomcp-improved.rollout: file has '<missing>', this "
+                                               "run has {'lookahead': 40.0}"):
+        run_small(tmp_path, "tables", episodes=1, overrides={"pomcp-improved": {"rollout": {"lookahead": 40.0}}})
 
 
 def test_a_selection_adds_its_cells_to_the_whole_experiments_file(tmp_path):
@@ -234,7 +235,7 @@ def test_cli_report_only_rewrites_the_report_from_the_file(tmp_path, capsys):
 
 def test_settings_and_filters_parse_python_literals():
     assert parse_settings(["planner.tree_queries=500", "env.turn=left", "pomcp-improved.rollout.lookahead=40"]) == {
-        "planner": {"tree_queries": 500}, "pomcp": {}, "pomcp-improved": {"rollout.lookahead": 40}, "problem": {},
+        "planner": {"tree_queries": 500}, "pomcp": {}, "pomcp-improved": {"rollout": {"lookahead": 40}}, "problem": {},
         "env": {"turn": "left"}}
     assert parse_only(["threshold=4.5", "policy=ttc"]) == {"threshold": 4.5, "policy": "ttc"}
     with pytest.raises(SystemExit, match="GROUP one of planner, pomcp, pomcp-improved, problem, env"):

@@ -7,13 +7,20 @@ import subprocess
 import sys
 import time
 
+import attrs
 import numpy as np
 import pytest
 
 from pomdpkit.executors import SerialExecutor, make_executor
 from pomdpkit.problems.intersection import TJunction
 from pomdpkit.problems.intersection.cli import episode_command
-from pomdpkit.problems.intersection.experiments import EXPERIMENTS, make_env, run_experiment, select_cells
+from pomdpkit.problems.intersection.experiments import (
+    EXPERIMENTS,
+    make_env,
+    run_experiment,
+    select_cells,
+    write_report,
+)
 from pomdpkit.problems.intersection.export import load_episode
 from pomdpkit.problems.intersection.fidelity import prediction_errors
 from pomdpkit.problems.intersection.render import render_episode
@@ -32,6 +39,20 @@ def test_ttc_records_are_identical_in_this_process_and_on_two_workers(tmp_path):
     assert sorted_records(serial) == sorted_records(parallel)
     assert all(r["success"] or r["collision"] or r["timeout"] for r in serial)
     assert len({r["time_to_cross"] for r in serial}) > 1  # different traffic in different episodes
+
+
+def test_the_improved_planner_row_runs_in_sumo_and_is_compared_on_the_same_traffic(tmp_path):
+    tables = EXPERIMENTS["tables"]
+    cells = [c for c in tables.cells if c["turn"] == "left" and c["policy"] in ("pomcp-improved", "ttc")]
+    small = attrs.evolve(tables, cells=cells)
+    records = run_experiment(small, 2, tmp_path, SerialExecutor(), progress=False,
+                             overrides={"pomcp-improved": {"tree_queries": 200}})
+    improved = [r for r in records if r["policy"] == "pomcp-improved"]
+    assert len(improved) == 2 and all(r["success"] for r in improved)
+    effective = improved[0]["config"]["effective"]["pomcp-improved"]
+    assert effective["tree_queries"] == 200 and effective["rollout"]["estimator"] == "YieldingRolloutEstimator"
+    text = write_report(small, records, tmp_path)[0].read_text()
+    assert "| TTC (ours) | 2 |" in text and "| POMCP-DPW (paper: 10.3735 s) | unpaired |" in text
 
 
 KILLED_RUN = """

@@ -78,8 +78,9 @@ def parse_only(items: Sequence[str]) -> dict[str, Any]:
 
 
 def parse_settings(items: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """``["planner.tree_queries=500", "env.timeout=30"]`` -> ``{"planner": {"tree_queries": 500}, "env": {...}}``;
-    values are Python literals where they parse as one, strings otherwise."""
+    """``["planner.tree_queries=500", "pomcp.rollout.threshold=4"]`` -> ``{"planner": {"tree_queries": 500},
+    "pomcp": {"rollout": {"threshold": 4}}, ...}`` (every group present); values are Python literals where they
+    parse as one, strings otherwise."""
     settings: dict[str, dict[str, Any]] = {group: {} for group in SETTINGS_GROUPS}
     for item in items:
         key, sep, text = item.partition("=")
@@ -87,7 +88,13 @@ def parse_settings(items: Sequence[str]) -> dict[str, dict[str, Any]]:
         if not sep or not dot or not name or group not in settings:
             raise SystemExit(f"--set expects GROUP.KEY=VALUE with GROUP one of {', '.join(SETTINGS_GROUPS)}, "
                              f"got {item!r}")
-        settings[group][name] = _literal(text)
+        *parents, leaf = name.split(".")
+        target = settings[group]
+        for part in parents:
+            target = target.setdefault(part, {})
+            if not isinstance(target, dict):
+                raise SystemExit(f"--set {item}: {group}.{part} is set to a value already, not a group of settings")
+        target[leaf] = _literal(text)
     return settings
 
 

@@ -12,7 +12,7 @@ row only (and wins over ``planner.KEY``). KEY is a POMCP-DPW parameter (``tree_q
 keyword of the row's builder (``stop_line_threshold`` of the improved planner; None drops its stop-line rule) or
 ``rollout.NAME``, a parameter of the row's leaf estimator: for the paper's TTC rollout ``threshold``,
 ``max_acceleration``, ``desired_speed`` and ``delta``; for the yielding rollout the ``YieldingParameters`` fields
-and ``rollout_steps``.
+and ``rollout_steps``. In Python the settings are nested: ``{"pomcp-improved": {"rollout": {"lookahead": 40}}}``.
 
 :func:`policy_parameters` lists every parameter of a built policy that decides its actions. A results file's
 configuration holds them for each row, under the same names the settings use (``pomcp-improved.rollout.lookahead``
@@ -38,8 +38,13 @@ SETTINGS_GROUPS = ("planner", *PLANNER_ROWS, "problem", "env")
 
 
 def planner_keywords(policy: str, settings: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
-    """The settings of planner row ``policy``: ``planner.*`` overridden by the row's own group."""
-    return {**settings.get("planner", {}), **settings.get(policy, {})}
+    """The settings of planner row ``policy``: ``planner.*`` overridden by the row's own group (``rollout``
+    parameters one by one)."""
+    shared, own = settings.get("planner", {}), settings.get(policy, {})
+    keywords = {**shared, **own}
+    if isinstance(shared.get("rollout"), Mapping) and isinstance(own.get("rollout"), Mapping):
+        keywords["rollout"] = {**shared["rollout"], **own["rollout"]}
+    return keywords
 
 
 def make_policy(params: Mapping[str, Any], problem: Any, settings: Mapping[str, Mapping[str, Any]], seed: int):
@@ -66,11 +71,10 @@ def make_planner(policy: str, problem: Any, keywords: Mapping[str, Any], seed: i
         raise ValueError("the planner setting 'preset' is replaced by the policy rows: the paper's planner is "
                          "pomcp, the improved one pomcp-improved (--only policy=pomcp-improved runs it alone; "
                          "--set pomcp-improved.KEY=VALUE sets its parameters)")
-    changes = {key.removeprefix("rollout."): keywords.pop(key) for key in list(keywords) if key.startswith("rollout.")}
     build = PLANNER_PRESETS[PLANNER_ROWS[policy]]
-    if changes:
-        if "rollout" in keywords:
-            raise ValueError(f"{policy}: give either rollout or rollout.* settings, not both")
+    changes = keywords.get("rollout")
+    if isinstance(changes, Mapping):  # parameters of the preset's rollout, not a rollout of its own
+        del keywords["rollout"]
         keywords["rollout"] = retuned_rollout(build(problem, seed=seed, **keywords).solver.rollout, problem,
                                               changes, policy)
     return build(problem, seed=seed, **keywords)

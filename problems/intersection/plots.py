@@ -124,7 +124,7 @@ def plot_tables(records: Sequence[Mapping], path: Path) -> Path:
             if published is not None:
                 ax.plot([i - 0.4, i + 0.4], [published[metric]] * 2, color="black", **PAPER_STYLE)
         ax.set_xticks(range(len(groups)), [f"{t[0].upper()} {POLICY_NAMES[p]}" for t, p in groups],
-                      rotation=60, fontsize=7)
+                      rotation=60, ha="right", rotation_mode="anchor", fontsize=7)
         ax.set_title(METRICS[metric].label, fontsize=9)
     return _save(fig, path)
 
