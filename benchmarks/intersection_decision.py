@@ -8,7 +8,8 @@ Prints JSON lines:
   (``TJunction.initial_state()`` advanced 4 steps so the belief tracks noisy observations), or, with ``--sumo``,
   the beliefs met along planner episodes in the SUMO world (then ``n_cars`` is the median number tracked).
 
-Run: ``python benchmarks/intersection_decision.py`` (about a minute), or ``--sumo`` for SUMO scenes.
+Each decision case runs on both POMCP-DPW backends (``--backends``), compiled ("numba") and Python, with their
+ratio. Run: ``python benchmarks/intersection_decision.py`` (about a minute), or ``--sumo`` for SUMO scenes.
 """
 
 from __future__ import annotations
@@ -66,9 +67,9 @@ def summary(times: list[float], cpu: list[float], **fields) -> dict:
             "median_cpu_s": round(float(np.median(cpu)), 4), "p90_cpu_s": round(float(np.percentile(cpu, 90)), 4)}
 
 
-def decisions_on_model_scenes(n_cars: int, count: int, queries: int) -> dict:
+def decisions_on_model_scenes(n_cars: int, count: int, queries: int, backend: str) -> dict:
     problem, beliefs = model_beliefs(n_cars, count, seed=n_cars)
-    planner = paper_planner(problem, seed=0, tree_queries=queries)
+    planner = paper_planner(problem, seed=0, tree_queries=queries, backend=backend)
     planner.action_info(beliefs[0])  # compile / load the kernels outside the timing
     times, cpu = [], []
     for belief in beliefs:
@@ -77,15 +78,15 @@ def decisions_on_model_scenes(n_cars: int, count: int, queries: int) -> dict:
         planner.action_info(belief)
         times.append(time.perf_counter() - start)
         cpu.append(time.process_time() - cpu_start)
-    return summary(times, cpu, scenes="model", n_cars=n_cars, tree_queries=queries)
+    return summary(times, cpu, scenes="model", n_cars=n_cars, tree_queries=queries, backend=planner.backend)
 
 
-def decisions_in_sumo(count: int, queries: int, turn: str) -> dict:
+def decisions_in_sumo(count: int, queries: int, turn: str, backend: str) -> dict:
     from pomdpkit.problems.intersection.sumo_env import SumoIntersectionEnv
 
     env = SumoIntersectionEnv(turn=turn)
     problem = TJunction(turn=turn)
-    planner = paper_planner(problem, seed=0, tree_queries=queries)
+    planner = paper_planner(problem, seed=0, tree_queries=queries, backend=backend)
     times, cpu, cars, outcomes = [], [], [], []
     seed = 0
     while len(times) < count:
@@ -97,8 +98,10 @@ def decisions_in_sumo(count: int, queries: int, turn: str) -> dict:
         outcomes.append("collision" if history.final_info.get("collision") else
                         "success" if history.final_info.get("success") else "timeout")
         seed += 1
+    scenes_by_cars = {int(n): int(k) for n, k in zip(*np.unique(cars, return_counts=True), strict=True)}
     return summary(times, cpu, scenes=f"sumo-{turn}", n_cars=float(np.median(cars)), max_cars=int(max(cars)),
-                   tree_queries=queries, episodes=len(outcomes), outcomes=outcomes)
+                   scenes_by_cars=scenes_by_cars, tree_queries=queries, backend=planner.backend,
+                   episodes=len(outcomes), outcomes=outcomes)
 
 
 def main() -> int:
@@ -108,14 +111,26 @@ def main() -> int:
     parser.add_argument("--queries", type=int, default=2000)
     parser.add_argument("--sumo", action="store_true", help="time decisions along SUMO episodes instead")
     parser.add_argument("--turn", default="left")
+    parser.add_argument("--backends", nargs="+", default=["numba", "python"], choices=["numba", "python"],
+                        help="POMCP-DPW backends to time side by side (default both, with their ratio)")
+    parser.add_argument("--no-micro", action="store_true", help="skip the hot-path micro benchmarks")
     args = parser.parse_args()
-    for n in args.cars:
-        print(json.dumps(micro(n)), flush=True)
-    if args.sumo:
-        print(json.dumps(decisions_in_sumo(args.decisions, args.queries, args.turn)), flush=True)
-    else:
+    if not args.no_micro:
         for n in args.cars:
-            print(json.dumps(decisions_on_model_scenes(n, args.decisions, args.queries)), flush=True)
+            print(json.dumps(micro(n)), flush=True)
+    cases = [None] if args.sumo else args.cars
+    for n in cases:
+        medians = {}
+        for backend in args.backends:
+            if args.sumo:
+                line = decisions_in_sumo(args.decisions, args.queries, args.turn, backend)
+            else:
+                line = decisions_on_model_scenes(n, args.decisions, args.queries, backend)
+            medians[backend] = line["median_cpu_s"]
+            print(json.dumps(line), flush=True)
+        if len(medians) == 2:
+            print(json.dumps({"kind": "ratio", "n_cars": n, "python_over_numba_median_cpu":
+                              round(medians["python"] / medians["numba"], 2)}), flush=True)
     return 0
 
 

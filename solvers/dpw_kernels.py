@@ -4,7 +4,12 @@ The same algorithm as :meth:`pomdpkit.solvers.dpw.DPWPlanner._simulate` (observa
 expanded, UCB1, revisits in proportion to arrivals from one of the child's states) on the arrays of
 :class:`~pomdpkit.solvers.vector_tree.VectorTree`. The problem's ``step``, ``is_terminal`` and the leaf
 ``estimate`` arrive as compiled functions (``pomdpkit.compiled``), so numba compiles one specialization per
-problem and caches it. All randomness comes from the numpy Generator passed in.
+problem. All randomness comes from the numpy Generator passed in.
+
+``dpw_search`` is compiled once per process and problem (~2.5 s here), not cached on disk: numba's cache index
+of a function taking functions as arguments pickles those functions, and fails to save a new entry once it holds
+one whose module the current process has not imported (a user's or a test's problem). The problem's own kernels
+(the functions passed in) are cached as usual.
 """
 
 from __future__ import annotations
@@ -42,7 +47,7 @@ def _add_particle(h, state, reward, h_head, h_count, p_state, p_reward, p_next, 
     h_count[h] += 1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=False)
 def dpw_search(step, is_terminal, model_data, estimate, leaf_data, rng, roots, first_root, queries, n_actions,
                h_visits, h_arrivals, h_depth, h_key, h_sibling, h_head, h_count,
                a_visits, a_value, a_first_child, a_children, a_arrivals, p_state, p_reward, p_next, used,
