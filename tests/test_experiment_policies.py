@@ -35,6 +35,7 @@ def test_the_paper_row_runs_the_paper_planner_and_the_improved_row_the_improved_
     assert paper.solver.depth == 15 and type(paper.solver.rollout).__name__ == "TTCRolloutEstimator"
     assert improved.solver.depth == 40 and type(improved.solver.rollout).__name__ == "YieldingRolloutEstimator"
     assert not isinstance(paper, StopLineYield) and improved.threshold == 4.5
+    assert policy_parameters(paper)["backend"] == paper.backend in ("python", "numba")  # "auto" resolved
     without_rule = make_policy(ROWS["pomcp-improved"], problem, {"pomcp-improved": {"stop_line_threshold": None}}, 0)
     assert not isinstance(without_rule, StopLineYield)
     assert "stop_line_threshold" not in policy_parameters(without_rule)

@@ -256,6 +256,15 @@ def test_cli_rejects_bad_settings_before_running_anything(tmp_path, capsys, sett
     assert not (tmp_path / "tables.jsonl").exists()
 
 
+def test_one_episode_command_refuses_settings_of_another_policy():
+    from pomdpkit.problems.intersection.cli import episode_command
+
+    with pytest.raises(SystemExit, match="the pomcp-improved.\\* settings would change nothing for the pomcp policy"):
+        episode_command(["--policy", "pomcp", "--set", "pomcp-improved.depth=3"])
+    with pytest.raises(SystemExit, match="the planner.\\* settings would change nothing for the ttc policy"):
+        episode_command(["--policy", "ttc", "--set", "planner.depth=3"])
+
+
 def test_cli_help_names_the_policies_and_the_scoped_settings():
     text = " ".join(experiment_parser().format_help().split())
     assert "GROUP planner (both POMCP-DPW rows), pomcp or pomcp-improved (that row only, over planner.*)" in text

@@ -20,7 +20,7 @@ import pomdpkit
 from pomdpkit.executors import TaskError, make_executor
 from pomdpkit.results import ResultsFileError, read_records
 
-from .experiment_policies import POLICIES, SETTINGS_GROUPS
+from .experiment_policies import PLANNER_ROWS, POLICIES, SETTINGS_GROUPS
 from .experiments import (
     EPISODE_METRICS,
     EXPERIMENTS,
@@ -203,6 +203,11 @@ def episode_command(argv: list[str]) -> int:
     """``pomdpkit intersection [--policy pomcp|ttc|random] [--turn left|right] [--seed K] ...``."""
     args = episode_parser().parse_args(argv)
     settings = parse_settings(args.set)
+    read = {"planner", args.policy} if args.policy in PLANNER_ROWS else set()
+    unused = [g for g in ("planner", *PLANNER_ROWS) if settings[g] and g not in read]
+    if unused:
+        raise SystemExit(f"error: the {', '.join(g + '.*' for g in unused)} settings would change nothing for the "
+                         f"{args.policy} policy")
     params: dict[str, Any] = {"policy": args.policy, "turn": args.turn, "density": args.density}
     if args.policy == "ttc":
         params["threshold"] = args.threshold

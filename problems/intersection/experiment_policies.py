@@ -130,4 +130,6 @@ def policy_parameters(policy: Any) -> dict[str, Any]:
         raise TypeError(f"cannot record the parameters of the policy {type(policy).__name__}: add it to "
                         "experiment_policies.policy_parameters")
     config = {key: value for key, value in plain_config(solver).items() if key not in ("seed", "rng")}
+    if isinstance(getattr(policy, "backend", None), str):
+        config["backend"] = policy.backend  # what "auto" resolved to: the backends draw different random streams
     return {"solver": type(solver).__name__, **config, "rollout": rollout_parameters(solver.rollout)}
