@@ -98,7 +98,10 @@ def decisions_in_sumo(count: int, queries: int, turn: str, backend: str) -> dict
         outcomes.append("collision" if history.final_info.get("collision") else
                         "success" if history.final_info.get("success") else "timeout")
         seed += 1
-    scenes_by_cars = {int(n): int(k) for n, k in zip(*np.unique(cars, return_counts=True), strict=True)}
+    cars_arr, cpu_arr = np.array(cars), np.array(cpu)
+    scenes_by_cars = {int(n): {"scenes": int((cars_arr == n).sum()),
+                               "median_cpu_s": round(float(np.median(cpu_arr[cars_arr == n])), 4)}
+                      for n in np.unique(cars_arr)}
     return summary(times, cpu, scenes=f"sumo-{turn}", n_cars=float(np.median(cars)), max_cars=int(max(cars)),
                    scenes_by_cars=scenes_by_cars, tree_queries=queries, backend=planner.backend,
                    episodes=len(outcomes), outcomes=outcomes)

@@ -5,6 +5,7 @@ with :func:`make_problem`, worlds with :func:`make_env`; :func:`simulate` and :f
 """
 
 from .check import CheckError, CheckReport, check
+from .compiled import CompiledLeaf, CompiledModel
 from .distributions import (
     Categorical,
     Deterministic,
@@ -36,7 +37,7 @@ from .updaters import (
 __version__ = "0.1.0"
 
 __all__ = [
-    "POMDP", "Step", "as_step", "MissingMethodError",
+    "POMDP", "Step", "as_step", "MissingMethodError", "CompiledModel", "CompiledLeaf",
     "Distribution", "Categorical", "Deterministic", "Uniform", "UniformBox", "Gaussian", "Normal", "Particles",
     "Environment", "POMDPEnvironment", "as_environment",
     "Policy", "RandomPolicy", "FunctionPolicy", "RandomSolver",
