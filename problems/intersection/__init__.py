@@ -32,4 +32,5 @@ __all__ = [
 ]
 
 PLANNER_PRESETS = {"paper": paper_planner, "improved": improved_planner}
-"""The POMCP-DPW configurations, by name (the experiments' planner setting ``preset``)."""
+"""The POMCP-DPW configurations, by name: "paper" is the experiments' ``pomcp`` row, "improved" their
+``pomcp-improved`` row."""

@@ -353,7 +353,7 @@ def improved_planner(problem, seed: int | None = None, stop_line_threshold: floa
     TTC on the same traffic: left turn 10.39 +- 1.11 s to cross (TTC 10.67), braking 0.89 s (0.96), no waiting,
     collisions or time-outs; right turn 6.85 +- 0.68 s (TTC 9.36), braking 0.38 s (0.36). The paper's planner:
     left 10.62 s with 4.8 s braking, 2.8 s waiting and 2 % time-outs (50 episodes).
-    ``pomdpkit experiment tables --set planner.preset=improved`` runs it."""
+    It is the ``pomcp-improved`` row of ``pomdpkit experiment tables`` and ``density``."""
     params = dict(depth=40, exploration_constant=20.0, tree_queries=2000, rollout=YieldingRolloutEstimator(problem),
                   k_observation=4.0, alpha_observation=0.2, seed=seed)
     params.update(overrides)
