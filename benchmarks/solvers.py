@@ -6,12 +6,17 @@ Sections (``--sections``, comma separated, default all), each printing JSON line
   plus POMCP-DPW and rollout-only (python) at 1000: median search CPU time per decision, queries per CPU-second,
   and the mean discounted return of the same closed-loop episodes. Tiger uses the peer's settings (depth 20,
   c 50, one prior visit per action as pomdp_py's ``num_visits_init=1``, random rollouts, 20-step episodes).
-- ``peer``: ``/work/shared/peers/pomdp_py_bench.py`` (POMCP on pomdp_py's bundled Tiger, same settings) run as a
-  subprocess at 1000 and 10000 simulations, then ``"bench": "ratio"`` lines: our queries per CPU-second over its.
+- ``peer``: ``/work/shared/peers/pomdp_py_bench.py`` (POMCP on pomdp_py's bundled Tiger, same settings) and
+  ``benchmarks/peer_crying_baby.py`` (pomdp_py's POMCP on Crying Baby written against its API, at
+  ``CRYING_BABY_SETTINGS``: zero leaf values, depth 30, c 10, no prior visits) run as subprocesses at 1000 and 10000
+  simulations, then ``"bench": "ratio"`` lines: our queries per CPU-second over its.
   Skipped with a note when pomdp_py is not importable.
 - ``peer-returns``: mean discounted return at the peer's Tiger settings (1000 simulations, 20-step episodes) of
   pomdp_py's POMCP (``--peer-episodes``, run in a subprocess with the peer script's own problem and planner) and
   of ours with both ``root_states`` (``--episodes`` x 3): the "equal or better return" check of the speed ratio.
+- ``crying-baby-peer-returns``: mean discounted return at ``CRYING_BABY_SETTINGS``, 1000 simulations, 20-step
+  episodes, of pomdp_py's POMCP (``--peer-episodes``) and of ours (numba, both ``root_states``, ``--episodes`` x 3),
+  with the difference ours - pomdp_py and its 95 % CI.
 - ``tiger``: POMCP's mean discounted return over ``--tiger-episodes`` (default 1000) 100-step episodes against the
   optimal value 19.37 (0.95^100 < 0.006, so truncation is negligible).
 - ``crying-baby``: POMCP against the random and the always-feed policies (100-step episodes, discount 0.9).
@@ -41,6 +46,7 @@ from pomdpkit.problems.tiger import Tiger
 from pomdpkit.solvers import DPWSolver, POMCPSolver, RolloutSolver
 
 PEER = pathlib.Path("/work/shared/peers/pomdp_py_bench.py")
+PEER_CRYING_BABY = pathlib.Path(__file__).with_name("peer_crying_baby.py")
 TIGER_OPTIMUM = 19.37
 PEER_SETTINGS = dict(depth=20, exploration_constant=50.0, init_n=1)  # pomdp_py_bench.py's Tiger settings
 TIGER_SETTINGS = dict(depth=30, exploration_constant=30.0, rollout=0.0)  # the return section's POMCP
@@ -83,41 +89,60 @@ def speed_case(problem_name: str, problem, solver_name: str, solver, episodes: i
 
 
 def speed(args) -> dict:
-    """Queries per CPU-second of every case; returns Tiger POMCP's by (backend, queries) for the peer ratio.
+    """Queries per CPU-second of every case; returns POMCP's by (problem, backend, queries) for the peer ratios.
 
     The python backend runs fewer episodes (about 2000 decisions' worth of 1000-query searches in all)."""
-    tiger_rates = {}
+    rates = {}
     cases = [("tiger", Tiger(), PEER_SETTINGS), ("crying-baby", CryingBaby(), CRYING_BABY_SETTINGS)]
     for name, problem, settings in cases:
         for queries in (1000, 10000):
             for backend in ("numba", "python"):
                 episodes = args.episodes if backend == "numba" else max(1, args.episodes // (4 * queries // 1000))
                 solver = POMCPSolver(tree_queries=queries, backend=backend, seed=0, **settings)
-                rate = speed_case(name, problem, "pomcp", solver, episodes)
-                if name == "tiger":
-                    tiger_rates[(backend, queries)] = rate
+                rates[(name, backend, queries)] = speed_case(name, problem, "pomcp", solver, episodes)
         few = max(1, args.episodes // 4)
         speed_case(name, problem, "pomcp-dpw", DPWSolver(tree_queries=1000, seed=0, **settings), few)
         rollout = {k: v for k, v in settings.items() if k in ("depth", "rollout")}
         speed_case(name, problem, "rollout", RolloutSolver(tree_queries=1000, seed=0, **rollout), few)
-    return tiger_rates
+    return rates
 
 
-def peer(args, tiger_rates: dict) -> None:
-    if not PEER.exists() or importlib.util.find_spec("pomdp_py") is None:
-        emit(bench="peer", skipped=f"pomdp_py or {PEER} not available: pip install pomdp-py to compare")
-        return
-    for queries in (1000, 10000):
-        out = subprocess.run([sys.executable, str(PEER), "--sims", str(queries), "--decisions", str(args.decisions),
-                              "--problems", "tiger"], capture_output=True, text=True, check=True)
-        line = json.loads(out.stdout.strip().splitlines()[-1])
-        peer_rate = line["num_sims"] / line["median_plan_cpu_s"]
-        emit(bench="peer", **line, sims_per_cpu_s=round(peer_rate))
-        for backend in ("numba", "python"):
-            ours = tiger_rates.get((backend, queries))
-            if ours is not None:
-                emit(bench="ratio", problem="tiger", queries=queries, backend=backend, ours_per_cpu_s=round(ours),
-                     peer_per_cpu_s=round(peer_rate), ratio=round(ours / peer_rate, 2))
+def crying_baby_peer_command(queries: int, *extra: str) -> list[str]:
+    """The command running ``peer_crying_baby.py`` at ``CRYING_BABY_SETTINGS`` with ``queries`` simulations."""
+    solver = POMCPSolver(**CRYING_BABY_SETTINGS)
+    if solver.rollout not in (None, 0.0):
+        raise ValueError(f"peer_crying_baby.py has zero leaves (rollout=0.0) or random rollouts (rollout=None), "
+                         f"not rollout={solver.rollout!r}: change CRYING_BABY_SETTINGS or the peer script")
+    return [sys.executable, str(PEER_CRYING_BABY), "--sims", str(queries), "--depth", str(solver.depth),
+            "--c", str(solver.exploration_constant), "--leaf", "random" if solver.rollout is None else "zero",
+            "--num-visits-init", str(solver.init_n), *extra]
+
+
+def peer_available(bench: str, script: pathlib.Path) -> bool:
+    if script.exists() and importlib.util.find_spec("pomdp_py") is not None:
+        return True
+    emit(bench=bench, skipped=f"pomdp_py or {script} not available: pip install pomdp-py to compare")
+    return False
+
+
+def peer(args, rates: dict) -> None:
+    commands = {"tiger": (PEER, lambda q: [sys.executable, str(PEER), "--sims", str(q), "--decisions",
+                                           str(args.decisions), "--problems", "tiger"]),
+                "crying-baby": (PEER_CRYING_BABY, lambda q: crying_baby_peer_command(q, "--decisions",
+                                                                                     str(args.decisions)))}
+    for problem, (script, command) in commands.items():
+        if not peer_available("peer", script):
+            continue
+        for queries in (1000, 10000):
+            out = subprocess.run(command(queries), capture_output=True, text=True, check=True)
+            line = json.loads(out.stdout.strip().splitlines()[-1])
+            peer_rate = line["num_sims"] / line["median_plan_cpu_s"]
+            emit(bench="peer", **(line | {"sims_per_cpu_s": round(peer_rate)}))
+            for backend in ("numba", "python"):
+                ours = rates.get((problem, backend, queries))
+                if ours is not None:
+                    emit(bench="ratio", problem=problem, queries=queries, backend=backend, ours_per_cpu_s=round(ours),
+                         peer_per_cpu_s=round(peer_rate), ratio=round(ours / peer_rate, 2))
 
 
 def peer_returns_subprocess(episodes: int, sims: int, seed: int) -> None:
@@ -178,6 +203,40 @@ def peer_returns(args) -> None:
     print(out.stdout.strip(), flush=True)
 
 
+CRYING_BABY_PEER_DIFFERENCES = (
+    "pomdp_py draws from the global random module (seeded once per run), ours from numpy Generators per episode; "
+    "pomdp_py's belief is 1000 particles (its tree node's particles topped up by copies, an explicit particle filter "
+    "on deprivation), ours the exact Bayes belief (root_states=belief) or the kept node's particles topped up from "
+    "it below 100 (root_states=particles); UCB1 uses ln(N+1) in pomdp_py, ln N in ours; pomdp_py stores values as "
+    "float32 and spends its first simulation creating the root")
+
+
+def crying_baby_peer_returns(args) -> None:
+    """Returns of pomdp_py's POMCP and of ours at identical search settings, 1000 simulations, 20-step episodes."""
+    problem, queries, max_steps = CryingBaby(), 1000, 20
+    ours = {}
+    for root_states in ("belief", "particles"):
+        solver = POMCPSolver(tree_queries=queries, seed=0, root_states=root_states, **CRYING_BABY_SETTINGS)
+        ours[root_states] = pomdpkit.evaluate(problem, solver.solve(problem), episodes=3 * args.episodes,
+                                              max_steps=max_steps, seed=1)
+        emit(bench="peer-return", peer="pomdpkit", problem="crying-baby", num_sims=queries, max_steps=max_steps,
+             root_states=root_states, settings=CRYING_BABY_SETTINGS, **summary(ours[root_states]))
+    if not peer_available("peer-return", PEER_CRYING_BABY):
+        return
+    out = subprocess.run(crying_baby_peer_command(queries, "--decisions", "0", "--returns", str(args.peer_episodes),
+                                                  "--max-steps", str(max_steps)),
+                         capture_output=True, text=True, check=True)
+    theirs = json.loads(out.stdout.strip().splitlines()[-1])
+    emit(bench="peer-return", **theirs)
+    for root_states, evaluation in ours.items():
+        difference = evaluation.mean - theirs["mean_discounted_return"]
+        se = (evaluation.stderr ** 2 + theirs["stderr"] ** 2) ** 0.5
+        emit(bench="return-difference", problem="crying-baby", ours_minus_peer=round(difference, 3),
+             ci95=[round(difference - 1.96 * se, 3), round(difference + 1.96 * se, 3)], root_states=root_states,
+             num_sims=queries, max_steps=max_steps, identical="depth, c, leaf value 0, no prior visits, discount, "
+             "episode length, simulations", not_identical=CRYING_BABY_PEER_DIFFERENCES)
+
+
 def tiger(args) -> None:
     problem = Tiger()
     for queries in args.tiger_queries:
@@ -228,14 +287,15 @@ def light_dark(args) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sections", default="speed,peer,peer-returns,tiger,crying-baby,light-dark")
+    parser.add_argument("--sections",
+                        default="speed,peer,peer-returns,crying-baby-peer-returns,tiger,crying-baby,light-dark")
     parser.add_argument("--episodes", type=int, default=100, help="episodes per speed case and crying baby / 2")
     parser.add_argument("--decisions", type=int, default=20, help="decisions the peer times")
     parser.add_argument("--tiger-episodes", type=int, default=1000)
     parser.add_argument("--tiger-queries", type=lambda s: [int(x) for x in s.split(",")], default=[2000])
     parser.add_argument("--light-dark-episodes", type=int, default=200)
     parser.add_argument("--light-dark-queries", type=int, default=1000)
-    parser.add_argument("--peer-episodes", type=int, default=100, help="pomdp_py episodes for peer-returns")
+    parser.add_argument("--peer-episodes", type=int, default=100, help="pomdp_py episodes of each peer return")
     parser.add_argument("--peer-returns-subprocess", type=int, default=None, help=argparse.SUPPRESS)
     parser.add_argument("--quick", action="store_true", help="tiny numbers of episodes: a smoke run")
     args = parser.parse_args()
@@ -247,11 +307,13 @@ def main() -> None:
         args.peer_episodes = 2
         args.tiger_queries, args.light_dark_queries = [500], 200
     sections = set(args.sections.split(","))
-    tiger_rates = speed(args) if "speed" in sections or "peer" in sections else {}
+    rates = speed(args) if "speed" in sections or "peer" in sections else {}
     if "peer" in sections:
-        peer(args, tiger_rates)
+        peer(args, rates)
     if "peer-returns" in sections:
         peer_returns(args)
+    if "crying-baby-peer-returns" in sections:
+        crying_baby_peer_returns(args)
     if "tiger" in sections:
         tiger(args)
     if "crying-baby" in sections:
