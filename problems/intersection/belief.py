@@ -35,7 +35,7 @@ class TJunctionBelief(Distribution):
     time: float = attrs.field(converter=float, default=0.0)
     use_kernels: bool = True
     _header: np.ndarray = attrs.field(init=False, repr=False)
-    _factors: np.ndarray = attrs.field(init=False, repr=False)
+    _factors_value: np.ndarray | None = attrs.field(init=False, repr=False, default=None)
     _cumulative: np.ndarray = attrs.field(init=False, repr=False)
 
     def __attrs_post_init__(self):
@@ -43,8 +43,15 @@ class TJunctionBelief(Distribution):
             raise ValueError(f"{len(self.ids)} ids but {self.tracks.n_tracks} tracks")
         set_ = object.__setattr__
         set_(self, "_header", np.array([self.ego.s, self.ego.v, self.ego.a, self.time, RUNNING], dtype=float))
-        set_(self, "_factors", np.ascontiguousarray(square_root(self.tracks.covariances)))
         set_(self, "_cumulative", np.ascontiguousarray(np.cumsum(self.tracks.mode_probabilities, axis=1)))
+
+    @property
+    def _factors(self) -> np.ndarray:
+        """S (n, M, 6, 6) with S S^T = each track's covariance per mode; computed on first use (only a sampling
+        planner needs it, and the eigendecompositions are a fifth of an IMM update's cost)."""
+        if self._factors_value is None:
+            object.__setattr__(self, "_factors_value", np.ascontiguousarray(square_root(self.tracks.covariances)))
+        return self._factors_value
 
     @property
     def _kernels(self):

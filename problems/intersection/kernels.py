@@ -158,8 +158,14 @@ def rectangles_overlap(ax, ay, a_theta, bx, by, b_theta, half_length, half_width
 @njit(cache=True)
 def transition(state, action_index, noise, model):
     """Next state vector and reward (``reference.reference_transition``); ``noise`` (n, >= TRANSITION_NOISE)."""
-    n = (state.shape[0] - HEADER) // CAR_FIELDS
     nxt = np.empty_like(state)
+    return nxt, transition_into(state, action_index, noise, model, nxt)
+
+
+@njit(cache=True)
+def transition_into(state, action_index, noise, model, nxt):
+    """:func:`transition` writing the next state into ``nxt`` (not ``state``); returns the reward."""
+    n = (state.shape[0] - HEADER) // CAR_FIELDS
     a = model[ACCELERATION_VALUES + action_index]
     s, v = advance_ego(state[EGO_S], state[EGO_V], a, model[DT], model[MAX_SPEED])
     nxt[EGO_S], nxt[EGO_V], nxt[EGO_A], nxt[TIME] = s, v, a, state[TIME] + model[DT]
@@ -193,7 +199,7 @@ def transition(state, action_index, noise, model):
         reward += model[GOAL_REWARD]
     else:
         nxt[STATUS] = RUNNING
-    return nxt, reward
+    return reward
 
 
 @njit(cache=True)
@@ -260,11 +266,12 @@ def ttc_rollout(state, depth, noise, model, policy):
     """Discounted return of the TTC rule from ``state`` for at most ``depth`` steps or until terminal;
     ``noise`` (depth, n, TRANSITION_NOISE) holds each step's standard normals."""
     total, weight = 0.0, 1.0
+    state, spare = state.copy(), np.empty_like(state)  # two buffers, swapped each step: no allocation per step
     for t in range(depth):
         if state[STATUS] != RUNNING:
             break
-        state, reward = transition(state, ttc_action(state, model, policy), noise[t], model)
-        total += weight * reward
+        total += weight * transition_into(state, ttc_action(state, model, policy), noise[t], model, spare)
+        state, spare = spare, state
         weight *= model[DISCOUNT]
     return total
 
@@ -414,11 +421,12 @@ def yielding_rollout(state, depth, noise, model, policy):
     (when the policy's tail flag is set and the ego is still running) the free-road tail beyond; ``noise``
     (depth, n, TRANSITION_NOISE)."""
     total, weight = 0.0, 1.0
+    state, spare = state.copy(), np.empty_like(state)
     for t in range(depth):
         if state[STATUS] != RUNNING:
             break
-        state, reward = transition(state, yielding_action(state, model, policy), noise[t], model)
-        total += weight * reward
+        total += weight * transition_into(state, yielding_action(state, model, policy), noise[t], model, spare)
+        state, spare = spare, state
         weight *= model[DISCOUNT]
     if policy[Y_TAIL] > 0.0 and state[STATUS] == RUNNING:
         total += free_road_tail(state[EGO_S], state[EGO_V], weight, model, policy)
