@@ -25,6 +25,7 @@ from .params import WideningParams
 from .planner import OnlinePlanner
 
 _BATCH = 256  # simulations per kernel call when a time budget must be checked between calls
+_CHUNK = 50_000  # at most this many root states in memory, and the tree's initial room
 
 
 def compiled_search_parts(solver: WideningParams, problem: POMDP) -> tuple[CompiledModel, CompiledLeaf] | str:
@@ -78,28 +79,38 @@ class CompiledDPWPlanner(OnlinePlanner):
         from .vector_tree import VectorTree
 
         model, leaf, s = self.model, self.leaf, self.solver
-        roots = np.ascontiguousarray(model.sample_states(belief, queries, self.rng), dtype=float)
-        if roots.ndim != 2 or roots.shape[0] != queries:
-            raise ValueError(f"compiled_model().sample_states must return ({queries}, L) state vectors, "
-                             f"got shape {roots.shape}")
-        tree = VectorTree(len(model.actions), roots.shape[1], histories=queries + 1,
-                          particles=queries + s.depth + 1, init_n=s.init_n, init_q=s.init_q)
-        self._tree = tree
-        done, max_depth = 0, 0
+        # roots are drawn per chunk: all at once for a query budget (up to _CHUNK), a batch at a time for a
+        # time budget, which may end the search long before the (then possibly huge) query budget
+        chunk = min(queries if deadline is None else _BATCH, _CHUNK)
+        tree, done, max_depth = None, 0, 0
         while done < queries:
-            batch = queries - done if deadline is None else min(_BATCH, queries - done)
-            ran, reached = dpw_search(
-                model.step, model.is_terminal, model.data, leaf.estimate, leaf.data, self.rng, roots, done, batch,
-                len(model.actions), *tree.kernel_arrays(), s.depth, float(s.exploration_constant),
-                float(self.problem.discount), float(s.k_observation), float(s.alpha_observation), s.init_n,
-                float(s.init_q))
-            done += int(ran)
-            max_depth = max(max_depth, int(reached))
-            if ran < batch:  # the arrays are full: make room for the remaining simulations
-                tree.grow(histories=queries - done + 1, particles=queries - done + s.depth + 1)
+            roots = self._roots(belief, min(chunk, queries - done))
+            if tree is None:
+                room = min(queries, _CHUNK)
+                tree = VectorTree(len(model.actions), roots.shape[1], histories=room + 1,
+                                  particles=room + s.depth + 1, init_n=s.init_n, init_q=s.init_q)
+            used = 0
+            while used < roots.shape[0]:
+                wanted = roots.shape[0] - used
+                ran, reached = dpw_search(
+                    model.step, model.is_terminal, model.data, leaf.estimate, leaf.data, self.rng, roots, used,
+                    wanted, len(model.actions), *tree.kernel_arrays(), s.depth, float(s.exploration_constant),
+                    float(self.problem.discount), float(s.k_observation), float(s.alpha_observation), s.init_n,
+                    float(s.init_q))
+                used, done, max_depth = used + int(ran), done + int(ran), max(max_depth, int(reached))
+                if ran < wanted:  # the arrays are full: make room for this chunk's remaining simulations
+                    tree.grow(histories=wanted - ran + 1, particles=wanted - ran + s.depth + 1)
             if deadline is not None and time.perf_counter() > deadline:
                 break
+        self._tree = tree
         extra = {"reused_tree": False, "tree_size": tree.n_histories}
         if s.tree_in_info:
             extra["tree"] = self.tree
         return tree.root_actions(model.actions), done, max_depth, extra
+
+    def _roots(self, belief: Any, count: int) -> np.ndarray:
+        roots = np.ascontiguousarray(self.model.sample_states(belief, count, self.rng), dtype=float)
+        if roots.ndim != 2 or roots.shape[0] != count:
+            raise ValueError(f"compiled_model().sample_states must return ({count}, L) state vectors, "
+                             f"got shape {roots.shape}")
+        return roots

@@ -159,3 +159,14 @@ def test_backend_choice_is_explained(tjunction):
         DPWSolver(rollout=python_rollout, backend="numba").solve(problem)
     with pytest.raises(ValueError, match="compiled_model"):
         DPWSolver(rollout=TTCRolloutEstimator(problem), backend="numba").solve(TJunction(use_kernels=False))
+
+
+def test_time_budget_stops_a_huge_query_budget(tjunction):
+    """A time budget ends the search (roots are drawn a batch at a time, so 10^8 queries cost no memory)."""
+    problem, belief = tjunction
+    planner = paper_planner(problem, seed=0, tree_queries=10**8, max_time=0.05)
+    action, info = planner.action_info(belief)
+    assert info["backend"] == "numba"
+    assert 256 <= info["queries"] < 10**6
+    assert info["tree_size"] == 1 + sum(planner._tree.a_children[: planner._tree.n_histories * 4])
+    assert action in problem.actions()
