@@ -1,7 +1,8 @@
 """The compiled POMCP-DPW decides as the Python one: root values and chosen-action frequencies, side by side.
 
-For each of ``--scenes`` T-junction beliefs (model scenes with ``--cars`` cars, as in
-``intersection_decision.py``), ``--decisions`` decisions per backend with the paper's planner (2000 queries,
+For each of ``--scenes`` contested T-junction beliefs (model scenes with ``--cars`` cars, as in
+``intersection_decision.py``, in which some car's TTC is within the paper's 4.5 s: elsewhere the ego just drives
+and every decision is the same), ``--decisions`` decisions per backend with the paper's planner (2000 queries,
 depth 15, TTC rollouts), seeds 0..D-1. Prints one JSON line per scene and backend with the mean root value
 (visit-weighted mean return over the root's actions) and its 95 % confidence interval, the frequency of each
 chosen action with its 95 % interval, and a line with the difference of the mean root values (numba - python)
@@ -17,7 +18,7 @@ import math
 import numpy as np
 from intersection_decision import model_beliefs
 
-from pomdpkit.problems.intersection import paper_planner
+from pomdpkit.problems.intersection import TTCPolicy, paper_planner
 
 
 def decide(problem, belief, backend: str, decisions: int, queries: int) -> tuple[np.ndarray, np.ndarray]:
@@ -39,7 +40,9 @@ def main() -> int:
     parser.add_argument("--decisions", type=int, default=200)
     parser.add_argument("--queries", type=int, default=2000)
     args = parser.parse_args()
-    problem, beliefs = model_beliefs(args.cars, args.scenes, seed=args.cars)
+    problem, candidates = model_beliefs(args.cars, 20 * args.scenes, seed=args.cars)
+    ttc = TTCPolicy(problem)
+    beliefs = [b for b in candidates if ttc.min_ttc(b) <= ttc.threshold][: args.scenes]
     for scene, belief in enumerate(beliefs):
         means = {}
         for backend in ("numba", "python"):
