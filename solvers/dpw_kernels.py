@@ -19,6 +19,8 @@ import math
 import numba
 import numpy as np
 
+from .kernels import backup
+
 
 @numba.njit(cache=True)
 def _new_history(parent_action, key, depth, n_actions, init_n, init_q, h_visits, h_arrivals, h_depth, h_key,
@@ -116,13 +118,7 @@ def dpw_search(step, is_terminal, model_data, estimate, leaf_data, rng, roots, f
             h_arrivals[child] += 1
             a_arrivals[chosen] += 1
             state, h = next_state, child
-        for i in range(d - 1, -1, -1):
-            value = rewards[i] + gamma * value
-            a = path_a[i]
-            n = a_visits[a] + 1
-            a_visits[a] = n
-            a_value[a] += (value - a_value[a]) / n
-            h_visits[path_h[i]] += 1
+        backup(path_h, path_a, rewards, d, value, gamma, h_visits, a_visits, a_value)
         if d > max_depth:
             max_depth = d
         done += 1

@@ -38,6 +38,20 @@ def random_rollout(rng, state, steps, n_actions, gamma, t_start, t_next, t_cumul
 
 
 @numba.njit(cache=True)
+def backup(path_h, path_a, rewards, length, value, gamma, h_visits, a_visits, a_value):
+    """Back a simulation's return up its path: from the leaf ``value``, through ``length`` (history, action,
+    reward) steps, update each action node's visit count and running mean return, and each history's visits.
+    Shared by both compiled searches (this module's POMCP and ``dpw_kernels``' POMCP-DPW)."""
+    for i in range(length - 1, -1, -1):
+        value = rewards[i] + gamma * value
+        a = path_a[i]
+        n = a_visits[a] + 1
+        a_visits[a] = n
+        a_value[a] += (value - a_value[a]) / n
+        h_visits[path_h[i]] += 1
+
+
+@numba.njit(cache=True)
 def pomcp_search(rng, queries, root_states, root_cumulative,
                  t_start, t_next, t_cumulative, t_reward, o_start, o_value, o_cumulative, terminal, n_actions,
                  h_visits, h_arrivals, h_depth, h_first, h_observation, h_head, h_count, p_state, p_next,
@@ -128,13 +142,7 @@ def pomcp_search(rng, queries, root_states, root_cumulative,
                         value = leaf_value
                 break
             h = child
-        for i in range(n_path - 1, -1, -1):
-            value = rewards[i] + gamma * value
-            j = path_a[i]
-            n = a_visits[j] + 1
-            a_visits[j] = n
-            a_value[j] += (value - a_value[j]) / n
-            h_visits[path_h[i]] += 1
+        backup(path_h, path_a, rewards, n_path, value, gamma, h_visits, a_visits, a_value)
         if d > max_depth:
             max_depth = d
         done += 1

@@ -23,7 +23,7 @@ from pomdpkit import POMDP
 
 from .estimators import has_terminal_states
 from .export import TreeView
-from .params import BACKENDS, TreeSearchParams, backend_name  # noqa: F401  (BACKENDS: re-exported)
+from .params import TreeSearchParams, backend_name
 from .planner import OnlinePlanner, require_planning_model, state_sampler
 from .tree import SearchTree, observation_key
 
