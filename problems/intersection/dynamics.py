@@ -79,8 +79,13 @@ class MotionModel:
         return np.stack([cv[0], ca[0]]), np.stack([cv[1], ca[1]])
 
     def noise_factors(self) -> np.ndarray:
-        """S (2, 6, 6) with S[m] S[m]^T = Q[m]: process noise of mode m is S[m] @ standard normals (6,)."""
-        return square_root(self.matrices()[1])
+        """S (2, 6, 6) with S[m] S[m]^T = Q[m]: process noise of mode m is S[m] @ standard normals (6,). The axes'
+        noises are independent (Q is block-diagonal), so is S: per axis, the square root of that axis's block."""
+        Q = self.matrices()[1]
+        S = np.zeros_like(Q)
+        for axis in (slice(0, 3), slice(3, 6)):
+            S[:, axis, axis] = square_root(Q[:, axis, axis])
+        return S
 
     def switch_thresholds(self) -> np.ndarray:
         """Per current mode (2,): the next mode is CV exactly when a standard normal draw falls below this value

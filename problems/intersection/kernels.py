@@ -13,9 +13,11 @@ vector, the *model* (built by :func:`pack_model`):
 
 - ``[0, N_PARAMS)``: the scalars indexed below (``DT``, ``MAX_SPEED``, ...);
 - ``[THRESHOLDS, +2)``: per current mode, the normal draw below which the next mode is CV;
-- ``[DYNAMICS, +144)``: (2, 2, 6, 6): per mode (CV, CA) the transition matrix F and the noise factor S (S S^T = Q);
+- ``[DYNAMICS, +144)``: (2, 2, 6, 6): per mode (CV, CA) the transition matrix F and the noise factor S (S S^T = Q),
+  both block-diagonal per axis (checked): the transition sums the 36 terms of the two 3 x 3 blocks;
 - ``[NOISE_COLUMNS, +12)``: (2, 6): per mode, 1 where a column of S is not zero (its normal is drawn), else 0;
-- ``[PATH, end)``: (k, 4): the ego path's vertices, rows [s, x, y, heading of the segment starting there].
+- ``[PATH, end)``: (k, 6): the ego path's vertices, rows [s, x, y, heading of the segment starting there, its sin,
+  its cos] (sin and cos by ``math``, as numba computes them: a lookup saves ~45 ns per step of a rollout).
 
 The TTC rule's constants are a second small vector, the *policy* (:func:`pack_policy`).
 """
@@ -26,6 +28,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from pomdpkit.compiled_random import new_stream, standard_normal
 
 from .reward import ACCELERATIONS
 from .state import (
@@ -76,8 +80,14 @@ def pack_model(problem) -> np.ndarray:
         p[ACTION_COSTS + k] = reward.action_costs[a]
         p[ACCELERATION_VALUES + k] = a
     F, S, thresholds = problem.motion_arrays
+    for name, matrix in (("F", F), ("S", S)):
+        if np.any(matrix[:, :3, 3:]) or np.any(matrix[:, 3:, :3]):
+            raise ValueError(f"the compiled kernels need the motion model's {name} block-diagonal per axis (x and y "
+                             "independent, as MotionModel builds them); got coupled axes")
     dynamics = np.stack([F, S], axis=1)
-    table = np.column_stack([path.s, path.points, np.append(path.headings, path.headings[-1])])
+    headings = np.append(path.headings, path.headings[-1])
+    table = np.column_stack([path.s, path.points, headings, [math.sin(h) for h in headings],
+                             [math.cos(h) for h in headings]])
     used = np.any(S != 0.0, axis=1).astype(float)  # (2, 6): the columns of each mode's S that are not zero
     return np.concatenate([p, thresholds, dynamics.reshape(-1), used.reshape(-1), table.reshape(-1)])
 
@@ -101,28 +111,47 @@ def advance_ego(s, v, a, dt, max_speed):
     return s + v * dt + a * dt * dt / 2.0, v_next
 
 
-@njit(cache=True)
-def path_pose(model, s):
-    """(x, y, theta) at arc length s of the model's path table, as ``geometry.Path.pose``.
+@njit(cache=True, inline="always")
+def _path_segment(model, s):
+    """(row, fraction): the offset in ``model`` of the path vertex starting the segment that holds arc length
+    ``s``, and how far along it s lies (0 before the path, 1 beyond it).
 
-    The table is read in place (``model[PATH + 4 * i + j]``): a reshaped view of it costs ~70 ns per call here,
-    as much as the rest of this function."""
-    k = (model.shape[0] - PATH) // 4
+    The table is read in place (``model[PATH + 6 * i + j]``): a reshaped view of it costs ~70 ns per call here,
+    as much as the rest of the lookup."""
+    k = (model.shape[0] - PATH) // 6
     if s <= model[PATH]:
-        return model[PATH + 1], model[PATH + 2], model[PATH + 3]
-    last = PATH + 4 * (k - 1)
+        return PATH, 0.0
+    last = PATH + 6 * (k - 1)
     if s >= model[last]:
-        return model[last + 1], model[last + 2], model[last - 1]
+        return last - 6, 1.0  # the last vertex's row repeats the last segment's heading
     lo, hi = 0, k - 1  # invariant: s(lo) <= s < s(hi)
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if model[PATH + 4 * mid] <= s:
+        if model[PATH + 6 * mid] <= s:
             lo = mid
         else:
             hi = mid
-    a, b = PATH + 4 * lo, PATH + 4 * hi
-    f = (s - model[a]) / (model[b] - model[a])
-    return (model[a + 1] + f * (model[b + 1] - model[a + 1]), model[a + 2] + f * (model[b + 2] - model[a + 2]),
+    a = PATH + 6 * lo
+    return a, (s - model[a]) / (model[a + 6] - model[a])
+
+
+@njit(cache=True)
+def path_frame(model, s):
+    """(x, y, sin theta, cos theta) at arc length s of the model's path, theta its heading there."""
+    a, f = _path_segment(model, s)
+    if f == 1.0:  # beyond the end: the last vertex itself, as the geometry returns it
+        return model[a + 7], model[a + 8], model[a + 4], model[a + 5]
+    return (model[a + 1] + f * (model[a + 7] - model[a + 1]), model[a + 2] + f * (model[a + 8] - model[a + 2]),
+            model[a + 4], model[a + 5])
+
+
+@njit(cache=True)
+def path_pose(model, s):
+    """(x, y, theta) at arc length s of the model's path table, as ``geometry.Path.pose``."""
+    a, f = _path_segment(model, s)
+    if f == 1.0:
+        return model[a + 7], model[a + 8], model[a + 3]
+    return (model[a + 1] + f * (model[a + 7] - model[a + 1]), model[a + 2] + f * (model[a + 8] - model[a + 2]),
             model[a + 3])
 
 
@@ -169,22 +198,24 @@ def transition_into(state, action_index, noise, model, nxt):
     a = model[ACCELERATION_VALUES + action_index]
     s, v = advance_ego(state[EGO_S], state[EGO_V], a, model[DT], model[MAX_SPEED])
     nxt[EGO_S], nxt[EGO_V], nxt[EGO_A], nxt[TIME] = s, v, a, state[TIME] + model[DT]
-    ex, ey, etheta = path_pose(model, s)
-    e_sin, e_cos = math.sin(etheta), math.cos(etheta)
+    ex, ey, e_sin, e_cos = path_frame(model, s)
     ex -= model[CAR_HALF_LENGTH] * e_sin  # the ego's centre, half a car behind its front bumper
     ey -= model[CAR_HALF_LENGTH] * e_cos
     collided = False
+    reach = 4.0 * (model[HIT_HALF_LENGTH] ** 2 + model[HIT_HALF_WIDTH] ** 2)  # (circumscribed diameter)^2
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         mode = 0 if noise[i, NOISE_MODE] < model[THRESHOLDS + int(state[base + MODE])] else 1
         f = DYNAMICS + 72 * mode  # F of this mode at f + 6 r + c, its noise factor S 36 entries on
-        for r in range(6):
-            total = 0.0
-            for c in range(6):
-                total += model[f + 6 * r + c] * state[base + c] + model[f + 36 + 6 * r + c] * noise[i, c]
-            nxt[base + r] = total
+        for axis in range(0, 6, 3):  # F and S are block-diagonal per axis (x, vx, ax), (y, vy, ay): 36 terms of 72
+            for r in range(axis, axis + 3):
+                total = 0.0
+                for c in range(axis, axis + 3):
+                    total += model[f + 6 * r + c] * state[base + c] + model[f + 36 + 6 * r + c] * noise[i, c]
+                nxt[base + r] = total
         nxt[base + MODE] = mode
-        if not collided:
+        dx, dy = nxt[base] - ex, nxt[base + 3] - ey
+        if not collided and dx * dx + dy * dy <= reach:  # else too far apart to touch: skip the heading's sqrt
             vx, vy = nxt[base + 1], nxt[base + 4]
             speed = math.sqrt(vx * vx + vy * vy)
             c_sin, c_cos = (vx / speed, vy / speed) if speed > 0.0 else (0.0, 1.0)  # heading atan2(vx, vy)
@@ -248,8 +279,18 @@ def nearest_action(acceleration, model):
 
 
 @njit(cache=True)
+def power(x, delta):
+    """x ** delta, by two multiplications for the IDM's usual delta = 4 (a general power costs ~30 ns here,
+    once per rollout step; the two agree to an ulp or so)."""
+    if delta == 4.0:
+        x2 = x * x
+        return x2 * x2
+    return x ** delta
+
+
+@njit(cache=True)
 def idm_acceleration(v, policy):
-    return policy[IDM_MAX_ACCELERATION] * (1.0 - (v / policy[IDM_DESIRED_SPEED]) ** policy[IDM_DELTA])
+    return policy[IDM_MAX_ACCELERATION] * (1.0 - power(v / policy[IDM_DESIRED_SPEED], policy[IDM_DELTA]))
 
 
 @njit(cache=True)
@@ -324,8 +365,8 @@ def conflicting_time_to_collision(state, model, lanes):
     """:func:`min_time_to_collision` over the cars of the conflicting lanes only (``lanes`` 1: the near lane,
     y < 0; 2: both)."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
-    ego_x, _, theta = path_pose(model, state[EGO_S])
-    ego_vx = state[EGO_V] * math.sin(theta)
+    ego_x, _, sin_theta, _ = path_frame(model, state[EGO_S])
+    ego_vx = state[EGO_V] * sin_theta
     near_only = lanes < 2.0
     best = np.inf
     for i in range(n):
@@ -362,11 +403,11 @@ def path_obstacle(state, model, policy):
         ux, uy = (vx / speed, vy / speed) if speed > 0.1 else (1.0, 0.0)  # a stopped car lies along its lane
         k = 0.0
         while k <= lookahead and k < best_gap:
-            px, py, theta = path_pose(model, s_front + k)
+            px, py, sin_theta, cos_theta = path_frame(model, s_front + k)
             along = min(max((px - x) * ux + (py - y) * uy, -half), half)
             if (px - x - along * ux) ** 2 + (py - y - along * uy) ** 2 < clearance * clearance:
                 best_gap = k
-                best_speed = max(vx * math.sin(theta) + vy * math.cos(theta), 0.0)
+                best_speed = max(vx * sin_theta + vy * cos_theta, 0.0)
                 break
             k += 1.0
     return best_gap, best_speed
@@ -376,7 +417,7 @@ def path_obstacle(state, model, policy):
 def idm_following(v, gap, leader_speed, policy):
     """The IDM's acceleration (m/s^2) at speed ``v`` behind a leader ``gap`` m ahead moving at ``leader_speed``
     (gap inf: free road)."""
-    free = 1.0 - (v / policy[Y_DESIRED_SPEED]) ** policy[Y_DELTA]
+    free = 1.0 - power(v / policy[Y_DESIRED_SPEED], policy[Y_DELTA])
     if gap == np.inf:
         return policy[Y_MAX_ACCELERATION] * free
     a, b = policy[Y_MAX_ACCELERATION], policy[Y_COMFORT_DECELERATION]
@@ -435,9 +476,10 @@ def yielding_rollout(state, depth, noise, model, policy):
 
 # --- the compiled model (``pomdpkit.compiled``): what the compiled POMCP-DPW calls ---------------------------------
 @njit(cache=True)
-def draw_noise(state, steps, rng, model):
-    """Standard normals for ``steps`` transitions from ``state``, (steps, n, TRANSITION_NOISE), drawing only those
-    the transitions read: each car's mode draw, then the columns its next mode's S uses (the rest stay 0).
+def draw_noise(state, steps, stream, model):
+    """Standard normals for ``steps`` transitions from ``state``, (steps, n, TRANSITION_NOISE), drawn from
+    ``stream`` (``pomdpkit.compiled_random``), only those the transitions read: each car's mode draw, then the
+    columns its next mode's S uses (the rest stay 0).
 
     A car's mode sequence depends on its mode draws alone, so it is known before its process noise is drawn.
     Equal in distribution to a full draw (a zero column of S multiplies its normal by 0) and ~30 % cheaper:
@@ -447,13 +489,13 @@ def draw_noise(state, steps, rng, model):
     for i in range(n):
         mode = int(state[HEADER + CAR_FIELDS * i + MODE])
         for t in range(steps):
-            z = rng.standard_normal()
+            z = standard_normal(stream)
             noise[t, i, NOISE_MODE] = z
             mode = 0 if z < model[THRESHOLDS + mode] else 1
             used = NOISE_COLUMNS + 6 * mode
             for c in range(6):
                 if model[used + c] != 0.0:
-                    noise[t, i, c] = rng.standard_normal()
+                    noise[t, i, c] = standard_normal(stream)
     return noise
 
 
@@ -464,7 +506,7 @@ def search_step(state, action_index, rng, data):
     noise), else 0: the ego alone is observed, exactly, so such observations from one history are all equal."""
     model = data[0]
     n = (state.shape[0] - HEADER) // CAR_FIELDS
-    nxt, reward = transition(state, action_index, draw_noise(state, 1, rng, model)[0], model)
+    nxt, reward = transition(state, action_index, draw_noise(state, 1, new_stream(rng), model)[0], model)
     key = 0
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
@@ -483,7 +525,7 @@ def search_is_terminal(state, data):
 @njit(cache=True)
 def ttc_leaf(state, depth, rng, data):
     """``CompiledLeaf.estimate`` of the TTC rollout; ``data`` = (model vector, policy vector)."""
-    return ttc_rollout(state, depth, draw_noise(state, depth, rng, data[0]), data[0], data[1])
+    return ttc_rollout(state, depth, draw_noise(state, depth, new_stream(rng), data[0]), data[0], data[1])
 
 
 @njit(cache=True)
@@ -491,14 +533,21 @@ def yielding_leaf(state, depth, rng, data):
     """``CompiledLeaf.estimate`` of the yielding rollout for min(depth, rollout steps) steps plus its tail;
     ``data`` = (model vector, yielding vector, [rollout steps])."""
     steps = min(depth, int(data[2][0]))
-    return yielding_rollout(state, steps, draw_noise(state, steps, rng, data[0]), data[0], data[1])
+    return yielding_rollout(state, steps, draw_noise(state, steps, new_stream(rng), data[0]), data[0],
+                            data[1])
 
 
 @njit(cache=True)
 def sample_states(header, means, factors, cumulative, count, rng):
-    """``count`` state vectors (count, HEADER + CAR_FIELDS * n) drawn by :func:`sample_state` from ``rng``."""
+    """``count`` state vectors (count, HEADER + CAR_FIELDS * n) drawn by :func:`sample_state`, their normals from
+    one stream seeded by ``rng``."""
     n = cumulative.shape[0]
     out = np.empty((count, HEADER + CAR_FIELDS * n))
+    noise = np.empty((n, TRANSITION_NOISE))
+    stream = new_stream(rng)
     for k in range(count):
-        out[k, :] = sample_state(header, means, factors, cumulative, rng.standard_normal((n, TRANSITION_NOISE)))
+        for i in range(n):
+            for c in range(TRANSITION_NOISE):
+                noise[i, c] = standard_normal(stream)
+        out[k, :] = sample_state(header, means, factors, cumulative, noise)
     return out
