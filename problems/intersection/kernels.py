@@ -13,6 +13,7 @@ vector, the *model* (built by :func:`pack_model`):
 
 - ``[0, N_PARAMS)``: the scalars indexed below (``DT``, ``MAX_SPEED``, ...);
 - ``[THRESHOLDS, +2)``: per current mode, the normal draw below which the next mode is CV;
+- ``[CV_PROBABILITY, +2)``: per current mode, the probability that the next is CV (Phi of the threshold);
 - ``[DYNAMICS, +144)``: (2, 2, 6, 6): per mode (CV, CA) the transition matrix F and the noise factor S (S S^T = Q),
   both block-diagonal per axis (checked): the transition sums the 36 terms of the two 3 x 3 blocks;
 - ``[NOISE_COLUMNS, +12)``: (2, 6): per mode, 1 where a column of S is not zero (its normal is drawn), else 0;
@@ -28,8 +29,9 @@ import math
 
 import numpy as np
 from numba import njit
+from scipy.special import ndtr
 
-from pomdpkit.compiled_random import new_stream, standard_normal
+from pomdpkit.compiled_random import new_stream, standard_normal, uniform
 
 from .reward import ACCELERATIONS
 from .state import (
@@ -56,7 +58,8 @@ ACTION_COSTS = 12  # four entries, in the order of ACCELERATIONS
 ACCELERATION_VALUES = 16  # four entries: ACCELERATIONS
 N_PARAMS = 20
 THRESHOLDS = N_PARAMS
-DYNAMICS = THRESHOLDS + 2
+CV_PROBABILITY = THRESHOLDS + 2
+DYNAMICS = CV_PROBABILITY + 2
 NOISE_COLUMNS = DYNAMICS + 2 * 2 * 6 * 6
 PATH = NOISE_COLUMNS + 2 * 6
 
@@ -89,7 +92,8 @@ def pack_model(problem) -> np.ndarray:
     table = np.column_stack([path.s, path.points, headings, [math.sin(h) for h in headings],
                              [math.cos(h) for h in headings]])
     used = np.any(S != 0.0, axis=1).astype(float)  # (2, 6): the columns of each mode's S that are not zero
-    return np.concatenate([p, thresholds, dynamics.reshape(-1), used.reshape(-1), table.reshape(-1)])
+    return np.concatenate([p, thresholds, ndtr(thresholds), dynamics.reshape(-1), used.reshape(-1),
+                           table.reshape(-1)])
 
 
 def pack_policy(threshold: float, stop_line_s: float, max_acceleration: float, desired_speed: float,
@@ -477,21 +481,22 @@ def yielding_rollout(state, depth, noise, model, policy):
 # --- the compiled model (``pomdpkit.compiled``): what the compiled POMCP-DPW calls ---------------------------------
 @njit(cache=True)
 def draw_noise(state, steps, stream, model):
-    """Standard normals for ``steps`` transitions from ``state``, (steps, n, TRANSITION_NOISE), drawn from
-    ``stream`` (``pomdpkit.compiled_random``), only those the transitions read: each car's mode draw, then the
-    columns its next mode's S uses (the rest stay 0).
+    """The noise of ``steps`` transitions from ``state``, (steps, n, TRANSITION_NOISE), drawn from ``stream``
+    (``pomdpkit.compiled_random``), only what the transitions read: each car's next mode, then standard normals in
+    the columns its next mode's S uses (the rest stay 0).
 
-    A car's mode sequence depends on its mode draws alone, so it is known before its process noise is drawn.
-    Equal in distribution to a full draw (a zero column of S multiplies its normal by 0) and ~30 % cheaper:
-    a CV car uses 4 of the 6 process-noise columns."""
+    The mode is drawn as a uniform against the switching probability, and its column holds -inf (CV) or +inf
+    (CA), which the transition's comparison with the normal threshold reads as that mode: a uniform costs a third
+    of a normal. A car's mode sequence depends on its mode draws alone, so it is known before its process noise is
+    drawn. Equal in distribution to a full draw of normals (a zero column of S multiplies its normal by 0) and
+    cheaper: a CV car uses 4 of the 6 process-noise columns."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
     noise = np.zeros((steps, n, TRANSITION_NOISE))
     for i in range(n):
         mode = int(state[HEADER + CAR_FIELDS * i + MODE])
         for t in range(steps):
-            z = standard_normal(stream)
-            noise[t, i, NOISE_MODE] = z
-            mode = 0 if z < model[THRESHOLDS + mode] else 1
+            mode = 0 if uniform(stream) < model[CV_PROBABILITY + mode] else 1
+            noise[t, i, NOISE_MODE] = -np.inf if mode == 0 else np.inf  # below / above any threshold
             used = NOISE_COLUMNS + 6 * mode
             for c in range(6):
                 if model[used + c] != 0.0:
