@@ -174,6 +174,33 @@ def test_process_noise_has_the_model_covariance_and_modes_switch_with_p():
             assert np.all(np.diag(emp)[~nonzero] < 1e-20)
 
 
+@pytest.mark.parametrize("switching", [[[0.8, 0.2], [0.3, 0.7]], [[1.0, 0.0], [0.0, 1.0]]])
+def test_compiled_step_noise_has_the_model_covariance_and_modes_switch_with_p(switching):
+    """The compiled model's step (its noise from ``pomdpkit.compiled_random``) against the same model as above."""
+    p = TJunction(switching=switching)
+    model = p.compiled_model()
+    rng = np.random.default_rng(3)
+    n = 4000
+    cars = np.tile([0.0, 10.0, 0.0, -1.6, 0.0, 0.0], (n, 1))
+    F, Q = p.motion.matrices()
+    for mode, name in ((0, "CV"), (1, "CA")):
+        state = scene(ego_s=0.0, cars=cars, modes=np.full(n, mode))
+        nxt = TJunctionState(model.step(state.vector, 2, rng, model.data)[0], state.ids)
+        expected = p.motion.switching[mode, 0]
+        assert abs(np.mean(nxt.modes == 0) - expected) <= 4 * math.sqrt(expected * (1 - expected) / n), name
+        for m in np.unique(nxt.modes):
+            keep = nxt.modes == m
+            residual = nxt.cars[keep] - cars[keep] @ F[m].T
+            emp = np.cov(residual.T)
+            nonzero = np.diag(Q[m]) > 0
+            np.testing.assert_allclose(np.diag(emp)[nonzero], np.diag(Q[m])[nonzero], rtol=0.15)
+            assert np.all(np.diag(emp)[~nonzero] < 1e-20)
+            # the axes are independent: x-y correlations within 4 standard errors of 0
+            corr = np.corrcoef(residual[:, nonzero].T)
+            k = int(np.sum(nonzero[:3]))
+            assert np.all(np.abs(corr[:k, k:]) < 4 / math.sqrt(keep.sum()))
+
+
 def test_observation_keeps_the_cars_in_sensor_range_with_their_ids():
     p = PROBLEMS["left"]
     state = TJunctionState.build(EgoState(10.0, 0.0), np.array([[-50.0, 10.0, 0, -1.6, 0, 0],

@@ -1,0 +1,121 @@
+"""The compiled random streams: bit-exact xoshiro256++ and SplitMix64, and the ziggurat's normal distribution."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numba import njit
+from scipy import stats
+
+from pomdpkit import compiled_random as cr
+
+MASK = (1 << 64) - 1
+
+
+def splitmix64_reference(seed: int, count: int) -> list[int]:
+    """SplitMix64 in Python integers (Steele, Lea and Flood's mixing constants)."""
+    out, x = [], seed
+    for _ in range(count):
+        x = (x + 0x9E3779B97F4A7C15) & MASK
+        z = x
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & MASK
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK
+        out.append(z ^ (z >> 31))
+    return out
+
+
+def xoshiro256pp_reference(state: list[int], count: int) -> list[int]:
+    """xoshiro256++ in Python integers, from its definition."""
+    def rotl(x, k):
+        return ((x << k) | (x >> (64 - k))) & MASK
+    s0, s1, s2, s3 = state
+    out = []
+    for _ in range(count):
+        out.append((rotl((s0 + s3) & MASK, 23) + s0) & MASK)
+        t = (s1 << 17) & MASK
+        s2 ^= s0
+        s3 ^= s1
+        s1 ^= s2
+        s0 ^= s3
+        s2 ^= t
+        s3 = rotl(s3, 45)
+    return out
+
+
+@njit
+def _words(stream, count):
+    out = np.empty(count, np.uint64)
+    for k in range(count):
+        out[k] = cr.next_word(stream)
+    return out
+
+
+@njit
+def _normals(rng, count):
+    stream = cr.new_stream(rng)
+    out = np.empty(count)
+    for k in range(count):
+        out[k] = cr.standard_normal(stream)
+    return out
+
+
+@njit
+def _uniforms(rng, count):
+    stream = cr.new_stream(rng)
+    out = np.empty(count)
+    for k in range(count):
+        out[k] = cr.uniform(stream)
+    return out
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**63 - 1))
+def test_stream_is_splitmix64_seeded_xoshiro256pp_bit_for_bit(seed):
+    stream = cr.seeded_stream(seed)
+    expected_state = splitmix64_reference(seed, 4)
+    assert [int(w) for w in stream] == expected_state
+    assert any(expected_state)  # xoshiro's one forbidden state is all zeros
+    assert [int(w) for w in _words(stream, 20)] == xoshiro256pp_reference(expected_state, 20)
+
+
+def test_ziggurat_layers_have_equal_areas_and_close_at_the_top():
+    x, f, r = cr._ziggurat_tables()
+    area = r * math.exp(-r * r / 2) + math.sqrt(math.pi / 2) * math.erfc(r / math.sqrt(2))
+    assert x[1] == r and x[-1] == 0.0 and np.all(np.diff(x) < 0)
+    layer_areas = x[1:-1] * (f[2:] - f[1:-1])  # layers 1..254: [0, x[i]] x [f(x[i]), f(x[i+1])]
+    np.testing.assert_allclose(layer_areas, area, rtol=1e-10)
+    assert x[-2] * (1.0 - f[-2]) == pytest.approx(area, rel=1e-10)  # the top layer, which the recursion does not fix
+
+
+def test_standard_normal_has_the_normal_distribution_with_its_tails():
+    z = _normals(np.random.default_rng(0), 2_000_000)
+    n = len(z)
+    assert abs(z.mean()) < 4 / math.sqrt(n)
+    assert abs(z.var() - 1.0) < 4 * math.sqrt(2 / n)
+    assert stats.kstest(z, "norm").pvalue > 1e-3
+    # beyond the base layer's edge R every draw comes from the tail sampler (1 in 3900): its share and shape
+    tail = np.abs(z[np.abs(z) > cr._R])
+    expected = 2 * stats.norm.sf(cr._R)
+    assert abs(len(tail) / n - expected) < 4 * math.sqrt(expected / n)
+    conditional = stats.truncnorm(cr._R, np.inf)
+    assert stats.kstest(tail, conditional.cdf).pvalue > 1e-3
+    assert abs((z > 0).mean() - 0.5) < 4 * 0.5 / math.sqrt(n)
+
+
+def test_uniform_is_uniform_on_the_unit_interval():
+    u = _uniforms(np.random.default_rng(1), 1_000_000)
+    assert u.min() >= 0.0 and u.max() < 1.0
+    assert stats.kstest(u, "uniform").pvalue > 1e-3
+
+
+def test_same_generator_seed_same_numbers_and_the_generator_advances_by_one_draw():
+    a, b = np.random.default_rng(5), np.random.default_rng(5)
+    np.testing.assert_array_equal(_normals(a, 1000), _normals(b, 1000))
+    assert not np.array_equal(_normals(np.random.default_rng(6), 1000), _normals(np.random.default_rng(5), 1000))
+    c = np.random.default_rng(5)
+    c.integers(0, 2**63 - 1)
+    assert a.random() == c.random()
