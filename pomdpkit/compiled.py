@@ -9,7 +9,9 @@ one compiled call per decision, and falls back on the Python path when either is
 
 The functions are ``numba.njit`` functions (``cache=True`` recommended); numba specializes the solver's kernel
 for them, so a problem plugs in without the solver knowing it. Randomness comes from the caller's
-``numpy.random.Generator``, handed to the kernels (numba supports Generator arguments and methods).
+``numpy.random.Generator``, handed to the kernels (numba supports Generator arguments and methods); a kernel
+drawing many numbers per call (a rollout) can expand one draw of it into a fast inline stream
+(``pomdpkit.compiled_random``, ~6 ns a normal against ~14.5 ns through the Generator).
 
 This module needs neither numba nor numpy at import: it only describes the contract.
 """

@@ -6,7 +6,9 @@ values agree with the reference's ``np.hypot`` to the last bit or two).
 These are the loops of ``reference.py`` (the readable definition; the tests check both agree number for number)
 and of the TTC rule in ``policies.py``. Noise comes in as arrays of standard normals (layout in ``state.py``) that
 the caller draws from its ``numpy.random.Generator``: handing a Generator itself to a numba function costs ~25 us
-per call, one numpy draw ~1-2 us.
+per call, one numpy draw ~1-2 us. The compiled model's kernels (the end of this module), called from inside the
+compiled search, draw their noise themselves: from a ``pomdpkit.compiled_random`` stream seeded by one draw of the
+search's Generator, and only the numbers a transition reads (:func:`draw_noise`).
 
 Each call's overhead grows with its number of array arguments, so a problem's constants travel as ONE float
 vector, the *model* (built by :func:`pack_model`):
@@ -127,7 +129,7 @@ def _path_segment(model, s):
         return PATH, 0.0
     last = PATH + 6 * (k - 1)
     if s >= model[last]:
-        return last - 6, 1.0  # the last vertex's row repeats the last segment's heading
+        return last - 6, 1.0  # the end of the last segment
     lo, hi = 0, k - 1  # invariant: s(lo) <= s < s(hi)
     while hi - lo > 1:
         mid = (lo + hi) // 2
