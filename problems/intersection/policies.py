@@ -350,10 +350,10 @@ def improved_planner(problem, seed: int | None = None, stop_line_threshold: floa
     - the stop-line yield rule (:class:`StopLineYield`, ``stop_line_threshold`` s; None: without it).
 
     Keywords override any POMCP-DPW parameter. In SUMO at density 0.2 (1000 episodes per cell, seed 0), against
-    TTC on the same traffic: left turn 10.20 +- 0.36 s to cross (TTC 10.75; paired -0.55 +- 0.12 s), braking
-    0.84 s (0.80), no waiting, collisions or time-outs; right turn 7.10 +- 0.20 s (TTC 10.23), braking 0.35 s
-    (0.35). The paper's configuration (``paper_planner``): left 11.03 s with 5.0 s braking, 3.3 s waiting,
-    0.4 % collisions and 3 % time-outs.
+    TTC on the same traffic: left turn 10.16 +- 0.36 s to cross (TTC 10.75; paired -0.58 +- 0.14 s), braking
+    0.85 s (0.80), no waiting, collisions or time-outs; right turn 7.11 +- 0.20 s (TTC 10.23), braking 0.33 s
+    (0.35). The paper's configuration (``paper_planner``): left 10.84 s with 4.9 s braking, 3.3 s waiting,
+    0.7 % collisions and 3.5 % time-outs.
     It is the ``pomcp-improved`` row of ``pomdpkit experiment tables`` and ``density``."""
     params = dict(depth=40, exploration_constant=20.0, tree_queries=2000, rollout=YieldingRolloutEstimator(problem),
                   k_observation=4.0, alpha_observation=0.2, seed=seed)
