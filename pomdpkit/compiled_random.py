@@ -2,7 +2,7 @@
 
 numba runs a ``numpy.random.Generator``'s methods by calling its bit generator through a function pointer: about
 8 ns per uniform and 14.5 ns per standard normal on this project's machine, where a compiled T-junction rollout
-draws ~500 normals, half its time. A kernel that draws many numbers therefore takes ONE 64-bit integer from the
+draws ~500 normals, half its time. A kernel that draws many numbers therefore takes ONE integer (63 bits) from the
 Generator it was handed and expands it into a *stream*: the 4-word state (uint64 array, shape (4,)) of a
 xoshiro256++ generator (Blackman and Vigna, 2018; seeded with SplitMix64 as its authors recommend), from which
 :func:`uniform` and :func:`standard_normal` (the ziggurat method of Marsaglia and Tsang, 2000, with 256 layers)
@@ -54,7 +54,7 @@ def seeded_stream(seed):
 
 @njit(cache=True)
 def new_stream(rng):
-    """A stream seeded by one draw (63 random bits) from the numpy Generator ``rng``."""
+    """A stream seeded by one draw from the numpy Generator ``rng``: an integer in [0, 2^63 - 1)."""
     return seeded_stream(rng.integers(0, 9223372036854775807))
 
 

@@ -78,17 +78,29 @@ def test_stream_is_splitmix64_seeded_xoshiro256pp_bit_for_bit(seed):
     stream = cr.seeded_stream(seed)
     expected_state = splitmix64_reference(seed, 4)
     assert [int(w) for w in stream] == expected_state
-    assert any(expected_state)  # xoshiro's one forbidden state is all zeros
+    assert any(int(w) for w in stream)  # xoshiro's one forbidden state is all zeros
     assert [int(w) for w in _words(stream, 20)] == xoshiro256pp_reference(expected_state, 20)
 
 
-def test_ziggurat_layers_have_equal_areas_and_close_at_the_top():
+def test_known_answers_of_splitmix64_and_xoshiro256pp():
+    # literals, independent of the Python references above: SplitMix64 from seed 0, xoshiro256++ from (1, 2, 3, 4)
+    assert [int(w) for w in cr.seeded_stream(0)[:2]] == [0xE220A8397B1DCDAF, 0x6E789E6AA1B965F4]
+    words = _words(np.array([1, 2, 3, 4], np.uint64), 4)
+    assert [int(w) for w in words] == [41943041, 58720359, 3588806011781223, 3591011842654386]
+
+
+def test_ziggurat_top_layer_closes_with_the_256_layer_edge():
+    # the recursion makes layers 0..254 of area V by construction; the top one [0, x[255]] x [f(x[255]), 1] has
+    # area V only if r is right for 256 layers
     x, f, r = cr._ziggurat_tables()
     area = r * math.exp(-r * r / 2) + math.sqrt(math.pi / 2) * math.erfc(r / math.sqrt(2))
     assert x[1] == r and x[-1] == 0.0 and np.all(np.diff(x) < 0)
-    layer_areas = x[1:-1] * (f[2:] - f[1:-1])  # layers 1..254: [0, x[i]] x [f(x[i]), f(x[i+1])]
-    np.testing.assert_allclose(layer_areas, area, rtol=1e-10)
-    assert x[-2] * (1.0 - f[-2]) == pytest.approx(area, rel=1e-10)  # the top layer, which the recursion does not fix
+    assert x[255] * (1.0 - f[255]) == pytest.approx(area, rel=1e-10)
+    # and the check can fail: r off by 1e-4 leaves the top layer 41 % too large
+    r_off = r * 1.0001
+    x_off, f_off, _ = cr._ziggurat_tables(r=r_off)
+    area_off = r_off * math.exp(-r_off * r_off / 2) + math.sqrt(math.pi / 2) * math.erfc(r_off / math.sqrt(2))
+    assert x_off[255] * (1.0 - f_off[255]) > 1.3 * area_off
 
 
 def test_standard_normal_has_the_normal_distribution_with_its_tails():
@@ -119,3 +131,42 @@ def test_same_generator_seed_same_numbers_and_the_generator_advances_by_one_draw
     c = np.random.default_rng(5)
     c.integers(0, 2**63 - 1)
     assert a.random() == c.random()
+
+
+@njit
+def _moments(rng, count, edge):
+    """Sum, sum of squares and count beyond ``edge`` of ``count`` normals (no array: tens of millions are cheap)."""
+    stream = cr.new_stream(rng)
+    total, squares, beyond = 0.0, 0.0, 0
+    for _ in range(count):
+        z = cr.standard_normal(stream)
+        total += z
+        squares += z * z
+        beyond += abs(z) > edge
+    return total, squares, beyond
+
+
+@njit
+def _tail_draws(rng, count):
+    stream = cr.new_stream(rng)
+    out = np.empty(count)
+    for k in range(count):
+        out[k] = cr._rejected(stream, 0, cr._R)  # a first point in the base layer beyond R: the tail sampler
+    return out
+
+
+def test_the_tail_sampler_draws_the_normal_beyond_r():
+    tail = _tail_draws(np.random.default_rng(2), 200_000)
+    assert tail.min() > cr._R
+    assert stats.kstest(tail, stats.truncnorm(cr._R, np.inf).cdf).pvalue > 1e-3
+
+
+def test_twenty_million_normals_put_the_right_mass_beyond_r():
+    """Tight enough to see the rare paths: a retry that skipped its fast accept moved ~3e-5 of the mass into the
+    tail; 4 standard errors here are 1.4e-5."""
+    n = 20_000_000
+    total, squares, beyond = _moments(np.random.default_rng(3), n, cr._R)
+    expected = 2 * stats.norm.sf(cr._R)
+    assert abs(beyond / n - expected) < 4 * math.sqrt(expected / n)
+    assert abs(total / n) < 4 / math.sqrt(n)
+    assert abs(squares / n - 1.0) < 4 * math.sqrt(2 / n)

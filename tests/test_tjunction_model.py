@@ -176,11 +176,13 @@ def test_process_noise_has_the_model_covariance_and_modes_switch_with_p():
 
 @pytest.mark.parametrize("switching", [[[0.8, 0.2], [0.3, 0.7]], [[1.0, 0.0], [0.0, 1.0]]])
 def test_compiled_step_noise_has_the_model_covariance_and_modes_switch_with_p(switching):
-    """The compiled model's step (its noise from ``pomdpkit.compiled_random``) against the same model as above."""
+    """The compiled model's step (its noise from ``pomdpkit.compiled_random``) against the same model as above:
+    mode switching within 4 standard errors, the full process-noise covariance of each mode within 10 % of
+    sqrt(Q_ii Q_jj) per entry (about 4.5 standard errors at the smallest sample, 4000 cars)."""
     p = TJunction(switching=switching)
     model = p.compiled_model()
     rng = np.random.default_rng(3)
-    n = 4000
+    n = 20000
     cars = np.tile([0.0, 10.0, 0.0, -1.6, 0.0, 0.0], (n, 1))
     F, Q = p.motion.matrices()
     for mode, name in ((0, "CV"), (1, "CA")):
@@ -192,13 +194,30 @@ def test_compiled_step_noise_has_the_model_covariance_and_modes_switch_with_p(sw
             keep = nxt.modes == m
             residual = nxt.cars[keep] - cars[keep] @ F[m].T
             emp = np.cov(residual.T)
-            nonzero = np.diag(Q[m]) > 0
-            np.testing.assert_allclose(np.diag(emp)[nonzero], np.diag(Q[m])[nonzero], rtol=0.15)
-            assert np.all(np.diag(emp)[~nonzero] < 1e-20)
-            # the axes are independent: x-y correlations within 4 standard errors of 0
-            corr = np.corrcoef(residual[:, nonzero].T)
-            k = int(np.sum(nonzero[:3]))
-            assert np.all(np.abs(corr[:k, k:]) < 4 / math.sqrt(keep.sum()))
+            scale = np.sqrt(np.outer(np.diag(Q[m]), np.diag(Q[m])))
+            assert np.all(np.abs(emp - Q[m]) <= 0.1 * scale + 1e-20), (name, m)
+
+
+def test_draw_noise_fills_exactly_the_next_modes_columns_and_marks_the_mode():
+    from pomdpkit.compiled_random import seeded_stream
+
+    p = TJunction(switching=[[0.8, 0.2], [0.3, 0.7]])
+    _, S, thresholds = p.motion_arrays
+    used = np.any(S != 0.0, axis=1)  # (2, 6): the columns each mode's S reads
+    modes = np.arange(40) % 2
+    state = scene(cars=np.tile([0.0, 10.0, 0.0, -1.6, 0.0, 0.0], (40, 1)), modes=modes)
+    noise = K.draw_noise(state.vector, 50, seeded_stream(1), p._model_vector)
+    switches = 0
+    for i, mode in enumerate(modes):
+        for t in range(50):
+            column = noise[t, i, K.NOISE_MODE]
+            assert column in (-np.inf, np.inf)
+            next_mode = 0 if column < thresholds[mode] else 1  # the transition's reading
+            assert next_mode == (0 if column == -np.inf else 1)
+            np.testing.assert_array_equal(noise[t, i, :6] != 0.0, used[next_mode])
+            switches += next_mode != mode
+            mode = next_mode
+    assert 0 < switches < 40 * 50  # both kinds of step occur
 
 
 def test_observation_keeps_the_cars_in_sensor_range_with_their_ids():

@@ -8,7 +8,9 @@ and of the TTC rule in ``policies.py``. Noise comes in as arrays of standard nor
 the caller draws from its ``numpy.random.Generator``: handing a Generator itself to a numba function costs ~25 us
 per call, one numpy draw ~1-2 us. The compiled model's kernels (the end of this module), called from inside the
 compiled search, draw their noise themselves: from a ``pomdpkit.compiled_random`` stream seeded by one draw of the
-search's Generator, and only the numbers a transition reads (:func:`draw_noise`).
+search's Generator, and only the numbers a transition reads (:func:`draw_noise`). numba's disk cache keys each
+kernel on this file only: after editing ``pomdpkit/compiled_random.py`` (inlined here), delete this package's
+``__pycache__/*.nbi`` and ``*.nbc``, or the kernels keep the old draws.
 
 Each call's overhead grows with its number of array arguments, so a problem's constants travel as ONE float
 vector, the *model* (built by :func:`pack_model`):
@@ -145,7 +147,7 @@ def _path_segment(model, s):
 def path_frame(model, s):
     """(x, y, sin theta, cos theta) at arc length s of the model's path, theta its heading there."""
     a, f = _path_segment(model, s)
-    if f == 1.0:  # beyond the end: the last vertex itself, as the geometry returns it
+    if f == 1.0:  # beyond the end (or a hair before a vertex, by rounding): the vertex itself
         return model[a + 7], model[a + 8], model[a + 4], model[a + 5]
     return (model[a + 1] + f * (model[a + 7] - model[a + 1]), model[a + 2] + f * (model[a + 8] - model[a + 2]),
             model[a + 4], model[a + 5])
@@ -208,7 +210,7 @@ def transition_into(state, action_index, noise, model, nxt):
     ex -= model[CAR_HALF_LENGTH] * e_sin  # the ego's centre, half a car behind its front bumper
     ey -= model[CAR_HALF_LENGTH] * e_cos
     collided = False
-    reach = 4.0 * (model[HIT_HALF_LENGTH] ** 2 + model[HIT_HALF_WIDTH] ** 2)  # (circumscribed diameter)^2
+    touch_squared = 4.0 * (model[HIT_HALF_LENGTH] ** 2 + model[HIT_HALF_WIDTH] ** 2)  # circumscribed diameter^2
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         mode = 0 if noise[i, NOISE_MODE] < model[THRESHOLDS + int(state[base + MODE])] else 1
@@ -221,7 +223,7 @@ def transition_into(state, action_index, noise, model, nxt):
                 nxt[base + r] = total
         nxt[base + MODE] = mode
         dx, dy = nxt[base] - ex, nxt[base + 3] - ey
-        if not collided and dx * dx + dy * dy <= reach:  # else too far apart to touch: skip the heading's sqrt
+        if not collided and dx * dx + dy * dy <= touch_squared:  # else too far apart to touch: no heading needed
             vx, vy = nxt[base + 1], nxt[base + 4]
             speed = math.sqrt(vx * vx + vy * vy)
             c_sin, c_cos = (vx / speed, vy / speed) if speed > 0.0 else (0.0, 1.0)  # heading atan2(vx, vy)
@@ -311,7 +313,8 @@ def ttc_action(state, model, policy):
 @njit(cache=True)
 def ttc_rollout(state, depth, noise, model, policy):
     """Discounted return of the TTC rule from ``state`` for at most ``depth`` steps or until terminal;
-    ``noise`` (depth, n, TRANSITION_NOISE) holds each step's standard normals."""
+    ``noise`` (depth, n, TRANSITION_NOISE) holds each step's noise (``state.py``; from :func:`draw_noise`, the mode
+    column is -inf or +inf)."""
     total, weight = 0.0, 1.0
     state, spare = state.copy(), np.empty_like(state)  # two buffers, swapped each step: no allocation per step
     for t in range(depth):

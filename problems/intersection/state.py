@@ -27,8 +27,10 @@ RUNNING, COLLIDED, CROSSED = 0, 1, 2
 CV, CA = 0, 1
 MODE_NAMES = ("CV", "CA")
 
-# Noise of one step, per car, all standard normals: 6 of process noise, 1 deciding the mode switch, 3 of sensor
-# noise (z_x, z_y, z_v). A transition without observation uses the first TRANSITION_NOISE columns.
+# Noise of one step, per car, all standard normals: 6 of process noise, 1 deciding the mode switch (next mode CV
+# when it is below the switch threshold; the compiled model's kernels put -inf or +inf there, see
+# kernels.draw_noise), 3 of sensor noise (z_x, z_y, z_v). A transition without observation uses the first
+# TRANSITION_NOISE columns.
 NOISE_MODE, NOISE_SENSOR = 6, 7
 TRANSITION_NOISE, STEP_NOISE = 7, 10
 
