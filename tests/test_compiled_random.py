@@ -55,21 +55,26 @@ def _words(stream, count):
 
 
 @njit
-def _normals(rng, count):
+def _draws(rng, count, draw):
+    """``count`` numbers ``draw(stream)`` from one stream seeded by ``rng``."""
     stream = cr.new_stream(rng)
     out = np.empty(count)
     for k in range(count):
-        out[k] = cr.standard_normal(stream)
+        out[k] = draw(stream)
     return out
 
 
 @njit
+def _tail(stream):
+    return cr._rejected(stream, 0, cr._R)  # a first point in the base layer beyond R: the tail sampler
+
+
+def _normals(rng, count):
+    return _draws(rng, count, cr.standard_normal)
+
+
 def _uniforms(rng, count):
-    stream = cr.new_stream(rng)
-    out = np.empty(count)
-    for k in range(count):
-        out[k] = cr.uniform(stream)
-    return out
+    return _draws(rng, count, cr.uniform)
 
 
 @settings(max_examples=30, deadline=None)
@@ -146,17 +151,8 @@ def _moments(rng, count, edge):
     return total, squares, beyond
 
 
-@njit
-def _tail_draws(rng, count):
-    stream = cr.new_stream(rng)
-    out = np.empty(count)
-    for k in range(count):
-        out[k] = cr._rejected(stream, 0, cr._R)  # a first point in the base layer beyond R: the tail sampler
-    return out
-
-
 def test_the_tail_sampler_draws_the_normal_beyond_r():
-    tail = _tail_draws(np.random.default_rng(2), 200_000)
+    tail = _draws(np.random.default_rng(2), 200_000, _tail)
     assert tail.min() > cr._R
     assert stats.kstest(tail, stats.truncnorm(cr._R, np.inf).cdf).pvalue > 1e-3
 

@@ -143,24 +143,29 @@ def _path_segment(model, s):
     return a, (s - model[a]) / (model[a + 6] - model[a])
 
 
+@njit(cache=True, inline="always")
+def _path_point(model, a, f):
+    """(x, y) a fraction ``f`` along the segment starting at row offset ``a``; at f = 1 (beyond the end, or a
+    hair before a vertex by rounding) the vertex itself, as the geometry returns it."""
+    if f == 1.0:
+        return model[a + 7], model[a + 8]
+    return model[a + 1] + f * (model[a + 7] - model[a + 1]), model[a + 2] + f * (model[a + 8] - model[a + 2])
+
+
 @njit(cache=True)
 def path_frame(model, s):
     """(x, y, sin theta, cos theta) at arc length s of the model's path, theta its heading there."""
     a, f = _path_segment(model, s)
-    if f == 1.0:  # beyond the end (or a hair before a vertex, by rounding): the vertex itself
-        return model[a + 7], model[a + 8], model[a + 4], model[a + 5]
-    return (model[a + 1] + f * (model[a + 7] - model[a + 1]), model[a + 2] + f * (model[a + 8] - model[a + 2]),
-            model[a + 4], model[a + 5])
+    x, y = _path_point(model, a, f)
+    return x, y, model[a + 4], model[a + 5]
 
 
 @njit(cache=True)
 def path_pose(model, s):
     """(x, y, theta) at arc length s of the model's path table, as ``geometry.Path.pose``."""
     a, f = _path_segment(model, s)
-    if f == 1.0:
-        return model[a + 7], model[a + 8], model[a + 3]
-    return (model[a + 1] + f * (model[a + 7] - model[a + 1]), model[a + 2] + f * (model[a + 8] - model[a + 2]),
-            model[a + 3])
+    x, y = _path_point(model, a, f)
+    return x, y, model[a + 3]
 
 
 @njit(cache=True)
