@@ -11,6 +11,7 @@ import attrs
 import numpy as np
 
 from pomdpkit import POMDP, Categorical, Step
+from pomdpkit.uniforms import UniformBlock
 
 HUNGRY, SATED = "hungry", "sated"
 FEED, IGNORE = "feed", "ignore"
@@ -32,6 +33,15 @@ class CryingBaby(POMDP):
     p_cry_hungry: float = attrs.field(default=0.8, validator=_probability)
     p_cry_sated: float = attrs.field(default=0.1, validator=_probability)
     discount: float = attrs.field(default=0.9, validator=[attrs.validators.gt(0.0), attrs.validators.le(1.0)])
+    _uniform: UniformBlock = attrs.field(factory=UniformBlock, init=False, eq=False, repr=False)
+    _outcomes: dict = attrs.field(init=False, eq=False, repr=False)
+
+    def __attrs_post_init__(self):
+        # step's outcomes are few: each Step is built once here (building one costs as much as the rest of a step).
+        # _outcomes[state][action][next_state] = (quiet, crying).
+        outcomes = {s: {a: {s2: (Step(s2, QUIET, self.reward(s, a)), Step(s2, CRY, self.reward(s, a)))
+                            for s2 in (HUNGRY, SATED)} for a in (FEED, IGNORE)} for s in (HUNGRY, SATED)}
+        object.__setattr__(self, "_outcomes", outcomes)
 
     def states(self):
         return (HUNGRY, SATED)
@@ -61,11 +71,17 @@ class CryingBaby(POMDP):
         return (self.hungry_cost if state == HUNGRY else 0.0) + (self.feed_cost if action == FEED else 0.0)
 
     def step(self, state, action, rng: np.random.Generator) -> Step:
+        # The explicit parts above, written out because solvers call it millions of times: uniforms from a block
+        # of rng's, and one of the outcomes built in __attrs_post_init__.
         if action == FEED:
             next_state = SATED
         elif state == HUNGRY:
             next_state = HUNGRY
         else:
-            next_state = HUNGRY if rng.random() < self.p_become_hungry else SATED
+            next_state = HUNGRY if self._uniform.draw(rng) < self.p_become_hungry else SATED
         p_cry = self.p_cry_hungry if next_state == HUNGRY else self.p_cry_sated
-        return Step(next_state, CRY if rng.random() < p_cry else QUIET, self.reward(state, action))
+        try:
+            return self._outcomes[state][action][next_state][self._uniform.draw(rng) < p_cry]
+        except KeyError:
+            raise ValueError(f"CryingBaby.step({state!r}, {action!r}): states are {self.states()}, actions "
+                             f"{self.actions()}") from None

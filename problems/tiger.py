@@ -11,6 +11,7 @@ import attrs
 import numpy as np
 
 from pomdpkit import POMDP, Categorical, Step
+from pomdpkit.uniforms import UniformBlock
 
 LEFT, RIGHT = "tiger-left", "tiger-right"
 LISTEN, OPEN_LEFT, OPEN_RIGHT = "listen", "open-left", "open-right"
@@ -26,6 +27,20 @@ class Tiger(POMDP):
     escape_reward: float = 10.0
     listen_accuracy: float = attrs.field(default=0.85, validator=[attrs.validators.ge(0.5), attrs.validators.le(1.0)])
     discount: float = attrs.field(default=0.95, validator=[attrs.validators.gt(0.0), attrs.validators.le(1.0)])
+    _uniform: UniformBlock = attrs.field(factory=UniformBlock, init=False, eq=False, repr=False)
+    _heard: dict = attrs.field(init=False, eq=False, repr=False)
+    _opened: dict = attrs.field(init=False, eq=False, repr=False)
+
+    def __attrs_post_init__(self):
+        # step's outcomes are few: each Step is built once here (building one costs as much as the rest of a step).
+        # _heard[state] = (heard wrong, heard right) after listening; _opened[state][door] = the four equally
+        # likely (tiger placed anew) x (observation noise) outcomes after opening a door.
+        heard = {s: tuple(Step(s, o, self.listen_cost) for o in sides) for s, sides in
+                 ((LEFT, (HEAR_RIGHT, HEAR_LEFT)), (RIGHT, (HEAR_LEFT, HEAR_RIGHT)))}
+        opened = {s: {a: tuple(Step(s2, o, self.reward(s, a)) for s2 in (LEFT, RIGHT) for o in (HEAR_LEFT, HEAR_RIGHT))
+                      for a in (OPEN_LEFT, OPEN_RIGHT)} for s in (LEFT, RIGHT)}
+        object.__setattr__(self, "_heard", heard)
+        object.__setattr__(self, "_opened", opened)
 
     def states(self):
         return (LEFT, RIGHT)
@@ -58,12 +73,13 @@ class Tiger(POMDP):
         return self.tiger_penalty if opened_tiger else self.escape_reward
 
     def step(self, state, action, rng: np.random.Generator) -> Step:
-        # The same model as the explicit parts above, written out because solvers call it millions of times.
-        u = rng.random()
-        if action == LISTEN:
-            correct = u < self.listen_accuracy
-            heard_left = (state == LEFT) == correct
-            return Step(state, HEAR_LEFT if heard_left else HEAR_RIGHT, self.listen_cost)
-        next_state = LEFT if u < 0.5 else RIGHT
-        observation = HEAR_LEFT if rng.random() < 0.5 else HEAR_RIGHT
-        return Step(next_state, observation, self.reward(state, action))
+        # The same model as the explicit parts above, written out because solvers call it millions of times:
+        # one uniform (from a block of rng's) picks one of the outcomes built in __attrs_post_init__.
+        u = self._uniform.draw(rng)
+        try:
+            if action == LISTEN:
+                return self._heard[state][u < self.listen_accuracy]
+            return self._opened[state][action][int(u * 4.0)]
+        except KeyError:
+            raise ValueError(f"Tiger.step({state!r}, {action!r}): states are {self.states()}, actions "
+                             f"{self.actions()}") from None

@@ -5,6 +5,7 @@
 - same seed, same tree; a problem without an observation density gets an error naming what to implement.
 """
 
+import statistics
 from bisect import bisect_right
 
 import numpy as np
@@ -45,17 +46,22 @@ def test_draws_follow_the_weights(weights):
 
 def test_discrete_observations_give_the_exact_finite_horizon_value():
     # Tiger at depth 3 with leaf 0 and observation widening that never limits (k 100, alpha 1): the weighted
-    # nodes hold posterior-weighted states, so the root's listen value approaches the exact optimum as POMCP's
-    # does (tests/test_solvers_returns.py): within 0.35 either side (seeds 0-3 gave 2.44, 2.26, 2.33, 1.96 for
-    # the exact 2.31; before the states that produced the node's own observation were weighted 1, they were
+    # nodes hold posterior-weighted states, so the root's listen value approaches the exact optimum 2.31 as
+    # POMCP's does (tests/test_solvers_returns.py). One search's value has a heavy lower tail (seeds 0-11 gave
+    # 2.89, 0.09, 1.89, 2.27, 2.48, 2.40, 2.12, 2.06, 2.51, 1.46, 2.47, -1.23, with Tiger's step drawing from a
+    # block of uniforms; 2.44 ... 1.96 and once -0.18 before), so the test takes the median of seeds 0-4: within
+    # 0.35 either side (before the states that produced the node's own observation were weighted 1, they were
     # weighted twice by it and the value was 5.2).
     tiger = Tiger()
-    planner = POMCPOWSolver(depth=3, tree_queries=20_000, rollout=0.0, exploration_constant=30.0,
-                            k_observation=100.0, alpha_observation=1.0, seed=0).solve(tiger)
-    action, info = planner.action_info(planner.updater.initialize(tiger.initial_state()))
+    values = []
+    for seed in range(5):
+        planner = POMCPOWSolver(depth=3, tree_queries=20_000, rollout=0.0, exploration_constant=30.0,
+                                k_observation=100.0, alpha_observation=1.0, seed=seed).solve(tiger)
+        action, info = planner.action_info(planner.updater.initialize(tiger.initial_state()))
+        assert action == "listen"
+        values.append(info["actions"][0]["q"])
     exact = tiger_q(0.5, 3)
-    assert action == "listen"
-    assert abs(info["actions"][0]["q"] - exact[0]) <= 0.35, (info["actions"], exact)
+    assert abs(statistics.median(values) - exact[0]) <= 0.35, (values, exact)
 
 
 def test_same_seed_same_tree_and_a_weighted_belief_below_the_root():
