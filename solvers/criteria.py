@@ -28,21 +28,32 @@ def _finite_at_least_zero(instance, attribute, value):
         raise ValueError(f"{type(instance).__name__}.{attribute.name} must be a finite number >= 0, got {value!r}")
 
 
-def _upper_bound_selector(tree: SearchTree, exploration: Callable[[int], float]) -> Callable[[int], int]:
+def _upper_bound_selector(tree: SearchTree, c: float, normalized: bool) -> Callable[[int], int]:
+    """UCB1's choice at a node, with exploration ``c``, or ``c`` times the spread of the node's returns when
+    ``normalized``: one function for both (not an exploration callback, which would cost a call per node)."""
     h_visits, h_actions, a_visits, a_value = tree.h_visits, tree.h_actions, tree.a_visits, tree.a_value
-    log, sqrt = math.log, math.sqrt
+    h_low, h_high = tree.h_low, tree.h_high
+    log, sqrt, inf = math.log, math.sqrt, math.inf
+    logs = [0.0, 0.0]  # logs[n] = ln n, 0 below 2 (no exploration yet): a lookup instead of a log per node visit
 
     def select(h: int) -> int:
         children = h_actions[h]
         n_h = h_visits[h]
-        c = exploration(h)
-        log_n = log(n_h) if n_h > 1 else 0.0
-        chosen, best = children[0], -math.inf
+        exploration = c
+        if normalized:
+            spread = h_high[h] - h_low[h]
+            exploration = c * spread if spread > 0.0 and spread != inf else 0.0
+        try:
+            log_n = logs[n_h]
+        except IndexError:
+            logs.extend([log(n) for n in range(len(logs), 2 * n_h + 2)])
+            log_n = logs[n_h]
+        chosen, best = children[0], -inf
         for a in children:
             n = a_visits[a]
             if n == 0:
                 return a
-            score = a_value[a] + c * sqrt(log_n / n)
+            score = a_value[a] + exploration * sqrt(log_n / n)
             if score > best:
                 chosen, best = a, score
         return chosen
@@ -58,8 +69,7 @@ class UCB1:
 
     def selector(self, tree: SearchTree) -> Callable[[int], int]:
         """A function ``h -> action node id`` choosing among the actions of history node ``h`` of ``tree``."""
-        c = float(self.c)
-        return _upper_bound_selector(tree, lambda h: c)
+        return _upper_bound_selector(tree, float(self.c), normalized=False)
 
     def kernel(self) -> tuple:
         """(the compiled select function, its parameters as a float64 array) for the compiled engine."""
@@ -80,13 +90,7 @@ class NormalizedUCB:
 
     def selector(self, tree: SearchTree) -> Callable[[int], int]:
         """A function ``h -> action node id`` choosing among the actions of history node ``h`` of ``tree``."""
-        c, h_low, h_high = float(self.c), tree.h_low, tree.h_high
-
-        def exploration(h: int) -> float:
-            spread = h_high[h] - h_low[h]
-            return c * spread if spread > 0.0 and spread != math.inf else 0.0
-
-        return _upper_bound_selector(tree, exploration)
+        return _upper_bound_selector(tree, float(self.c), normalized=True)
 
     def kernel(self) -> tuple:
         """(the compiled select function, its parameters as a float64 array) for the compiled engine."""

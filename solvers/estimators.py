@@ -41,27 +41,29 @@ class RandomRollout:
         self.is_terminal = problem.is_terminal if has_terminal_states(problem) else None
         self.discount = float(problem.discount)
         self.actions = actions
-        self._uniforms: list[float] = []
+        self._choices = np.empty(len(actions), dtype=object)  # the actions, indexable by an array of indices
+        for i, action in enumerate(actions):  # one by one: a tuple or array action stays one element
+            self._choices[i] = action
+        self._block: list = []  # random actions drawn ahead, a block at a time
         self._position = 0
         self._rng: np.random.Generator | None = None
 
     def __call__(self, state: Any, depth_remaining: int, rng: np.random.Generator) -> float:
-        uniforms, position = self._uniforms, self._position
-        if rng is not self._rng or position + depth_remaining > len(uniforms):
-            # a new Generator (a reseeded planner) or an exhausted block: draw a fresh block from rng
-            uniforms = self._uniforms = rng.random(max(_BLOCK, depth_remaining)).tolist()
+        block, position = self._block, self._position
+        if rng is not self._rng or position + depth_remaining > len(block):
+            # a new Generator (a reseeded planner) or an exhausted block: draw a fresh block of actions from rng
+            size = max(_BLOCK, depth_remaining)
+            block = self._block = self._choices[(rng.random(size) * len(self.actions)).astype(np.intp)].tolist()
             position, self._rng = 0, rng
-        step, is_terminal, actions, gamma = self.step, self.is_terminal, self.actions, self.discount
-        n = len(actions)
+        self._position = position + depth_remaining  # actions a terminal state leaves unused are skipped
+        step, is_terminal, gamma = self.step, self.is_terminal, self.discount
         total, weight = 0.0, 1.0
-        for _ in range(depth_remaining):
+        for action in block[position:position + depth_remaining]:
             if is_terminal is not None and is_terminal(state):
                 break
-            state, _, reward = step(state, actions[int(uniforms[position] * n)], rng)
-            position += 1
+            state, _, reward = step(state, action, rng)
             total += weight * reward
             weight *= gamma
-        self._position = position
         return total
 
 

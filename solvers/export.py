@@ -79,7 +79,7 @@ def _history_dict(tree: SearchTree, h: int, depth: int, max_depth: int | None) -
     for a in tree.h_actions[h]:
         children = []
         if max_depth is None or depth < max_depth:
-            children = [_history_dict(tree, c, depth + 1, max_depth) for c in tree.a_child_list[a]]
+            children = [_history_dict(tree, c, depth + 1, max_depth) for c in tree.a_children[a].values()]
         node["actions"].append(
             {"action": jsonable(tree.a_action[a]), "n": tree.a_visits[a], "q": tree.a_value[a], "children": children}
         )

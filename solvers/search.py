@@ -136,8 +136,7 @@ class TreeSearchPlanner(OnlinePlanner):
 
     def _expand(self, tree: SearchTree, history: int) -> None:
         if not tree.h_actions[history]:
-            for action in self.actions:
-                tree.add_action(history, action, self.shape.init_n, self.shape.init_q)
+            tree.add_actions(history, self.actions, self.shape.init_n, self.shape.init_q)
 
     def _widen_actions(self, tree: SearchTree, history: int, state: Any) -> None:
         """Maybe add one action from ``next_action(state, rng)`` to ``history`` (never a duplicate)."""
@@ -155,7 +154,7 @@ class TreeSearchPlanner(OnlinePlanner):
         h_visits, h_arrivals, h_particles, h_actions = tree.h_visits, tree.h_arrivals, tree.h_particles, tree.h_actions
         h_low, h_high = tree.h_low, tree.h_high
         a_visits, a_value, a_action = tree.a_visits, tree.a_value, tree.a_action
-        a_children, a_child_list, a_outcomes = tree.a_children, tree.a_child_list, tree.a_outcomes
+        a_children, a_outcomes = tree.a_children, tree.a_outcomes
         add_observation, expand = tree.add_observation, self._expand
         widen_actions = self._widen_actions if self.next_action is not None else None
         shape, problem, rng, leaf = self.shape, self.problem, self.rng, self.estimate_leaf
@@ -176,9 +175,7 @@ class TreeSearchPlanner(OnlinePlanner):
         while done < queries:
             state = draw_root()
             h, d, value = 0, 0, 0.0
-            path_h: list[int] = []
-            path_a: list[int] = []
-            rewards: list[float] = []
+            path: list[tuple[int, int, float]] = []  # (history node, action node, reward) of every step taken
             while d < depth and (is_terminal is None or not is_terminal(state)):
                 if widen_actions is not None:
                     widen_actions(tree, h, state)
@@ -186,12 +183,10 @@ class TreeSearchPlanner(OnlinePlanner):
                     expand(tree, h)
                 chosen = select(h)
                 action = a_action[chosen]
-                path_h.append(h)
-                path_a.append(chosen)
                 d += 1
-                if not widening or len(a_child_list[chosen]) < k_o * (a_visits[chosen] + 1) ** alpha_o:
+                if not widening or len(a_children[chosen]) < k_o * (a_visits[chosen] + 1) ** alpha_o:
                     next_state, observation, reward = step(state, action, rng)
-                    rewards.append(reward)
+                    path.append((h, chosen, reward))
                     if not grow:  # rollout-only: straight to the leaf
                         if d < depth and (is_terminal is None or not is_terminal(next_state)):
                             value = leaf(next_state, depth - d, rng)
@@ -220,9 +215,9 @@ class TreeSearchPlanner(OnlinePlanner):
                         # this state produced the node's own observation, so it is already a draw from the node's
                         # posterior: weight 1 (the states added at the widening limit are prior draws, weighted
                         # by the observation's likelihood; both sums estimate the same posterior)
-                        next_state, rewards[-1] = _push_and_draw(h_particles[child], h_rewards[child],
-                                                                 h_cumulative[child], next_state, reward, 1.0, rng,
-                                                                 bisect)
+                        next_state, reward = _push_and_draw(h_particles[child], h_rewards[child], h_cumulative[child],
+                                                            next_state, reward, 1.0, rng, bisect)
+                        path[-1] = (h, chosen, reward)
                 elif weighted:
                     # POMCPOW at the widening limit: a child in proportion to its arrivals; a fresh step's state
                     # joins it, weighted by the child's observation, and the simulation goes on from a state of the
@@ -237,7 +232,7 @@ class TreeSearchPlanner(OnlinePlanner):
                     h_particles[child].append(fresh)
                     next_state, reward = _push_and_draw(h_particles[child], h_rewards[child], h_cumulative[child],
                                                         fresh, reward, weight, rng, bisect)
-                    rewards.append(reward)
+                    path.append((h, chosen, reward))
                 else:
                     # at the widening limit: revisit a child in proportion to its arrivals, from one of its states
                     if position + 2 > _UNIFORM_BLOCK:
@@ -248,19 +243,20 @@ class TreeSearchPlanner(OnlinePlanner):
                     next_state = particles[int(uniforms[position + 1] * len(particles))]
                     position += 2
                     if reward_of is not None:
-                        rewards.append(reward_of(state, action, next_state))
+                        reward = reward_of(state, action, next_state)
                     else:
-                        rewards.append(step(state, action, rng)[2])
+                        reward = step(state, action, rng)[2]
+                    path.append((h, chosen, reward))
                 if widening:
                     a_outcomes[chosen].append(child)
                 h_arrivals[child] += 1
                 state, h = next_state, child
-            for i in range(len(path_a) - 1, -1, -1):  # backup: the same as the compiled engine's
-                value = rewards[i] + gamma * value
-                a, hh = path_a[i], path_h[i]
+            for hh, a, reward in reversed(path):  # backup: the same as the compiled engine's
+                value = reward + gamma * value
                 n = a_visits[a] + 1
                 a_visits[a] = n
-                a_value[a] += (value - a_value[a]) / n
+                q = a_value[a]
+                a_value[a] = q + (value - q) / n
                 h_visits[hh] += 1
                 if value < h_low[hh]:
                     h_low[hh] = value

@@ -8,9 +8,11 @@ greatest return simulated from it, which the normalised criterion reads). POMCPO
 also keep ``h_rewards`` (the reward of the step that produced each particle) and ``h_cumulative`` (the running
 sum of the particles' observation weights). An *action* node (h, a) has, at its index
 of the action lists: ``a_visits`` N(h, a), ``a_value`` Q(h, a) (mean discounted return), ``a_action`` (the action),
-``a_children`` (observation key -> history node id), ``a_child_list`` (the same ids in creation order) and
+``a_children`` (observation key -> history node id, in creation order; ``a_child_list`` lists the ids) and
 ``a_outcomes`` (the child id of every transition taken, so that a uniform pick from it chooses a child in
-proportion to its arrivals in O(1); filled by progressive widening only).
+proportion to its arrivals in O(1); filled by progressive widening only). What only POMCPOW or widening fills
+(``h_rewards``, ``h_cumulative``, ``a_outcomes``) is a dictionary of lists by node id, so that the other searches
+allocate nothing for it.
 
 Lists grow by appending; node 0 is the root. :meth:`SearchTree.subtree` copies the part under one history node
 into a fresh tree (tree reuse), so a tree handed out in ``info["tree"]`` is never changed afterwards.
@@ -18,6 +20,8 @@ into a fresh tree (tree reuse), so a tree handed out in ``info["tree"]`` is neve
 
 from __future__ import annotations
 
+import math
+from collections import defaultdict
 from typing import Any
 
 import numpy as np
@@ -49,20 +53,24 @@ class SearchTree:
         self.h_actions: list[list[int]] = []
         self.h_low: list[float] = []
         self.h_high: list[float] = []
-        self.h_rewards: list[list[float]] = []
-        self.h_cumulative: list[list[float]] = []
+        self.h_rewards: defaultdict[int, list[float]] = defaultdict(list)
+        self.h_cumulative: defaultdict[int, list[float]] = defaultdict(list)
         self.a_visits: list[int] = []
         self.a_value: list[float] = []
         self.a_action: list[Any] = []
         self.a_children: list[dict] = []
-        self.a_child_list: list[list[int]] = []
-        self.a_outcomes: list[list[int]] = []
+        self.a_outcomes: defaultdict[int, list[int]] = defaultdict(list)
         self.add_history(None, 0)
 
     @property
     def n_histories(self) -> int:
         """The number of history nodes, the root included."""
         return len(self.h_visits)
+
+    @property
+    def a_child_list(self) -> list[list[int]]:
+        """The child ids of every action node, in creation order (built on each call from ``a_children``)."""
+        return [list(children.values()) for children in self.a_children]
 
     def add_history(self, observation: Any, depth: int) -> int:
         """A new history node (no actions yet, no visits); returns its id."""
@@ -72,10 +80,8 @@ class SearchTree:
         self.h_depth.append(depth)
         self.h_observation.append(observation)
         self.h_actions.append([])
-        self.h_low.append(float("inf"))
-        self.h_high.append(float("-inf"))
-        self.h_rewards.append([])
-        self.h_cumulative.append([])
+        self.h_low.append(math.inf)
+        self.h_high.append(-math.inf)
         return len(self.h_visits) - 1
 
     def add_action(self, history: int, action: Any, visits: int, value: float) -> int:
@@ -84,16 +90,22 @@ class SearchTree:
         self.a_value.append(value)
         self.a_action.append(action)
         self.a_children.append({})
-        self.a_child_list.append([])
-        self.a_outcomes.append([])
         self.h_actions[history].append(len(self.a_visits) - 1)
         return len(self.a_visits) - 1
+
+    def add_actions(self, history: int, actions: tuple, visits: int, value: float) -> None:
+        """New action nodes under ``history``, one per action of ``actions``, each as :meth:`add_action` makes it."""
+        first, k = len(self.a_visits), len(actions)
+        self.a_visits.extend([visits] * k)
+        self.a_value.extend([value] * k)
+        self.a_action.extend(actions)
+        self.a_children.extend([{} for _ in range(k)])
+        self.h_actions[history].extend(range(first, first + k))
 
     def add_observation(self, action_node: int, key: Any, observation: Any, depth: int) -> int:
         """A new history node at ``depth``, reached from ``action_node`` by ``observation`` (dictionary key ``key``)."""
         child = self.add_history(observation, depth)
         self.a_children[action_node][key] = child
-        self.a_child_list[action_node].append(child)
         return child
 
     def child(self, history: int, action: Any, observation: Any) -> int | None:
@@ -114,8 +126,9 @@ class SearchTree:
             new.h_visits[new_h] = self.h_visits[old_h]
             new.h_arrivals[new_h] = self.h_arrivals[old_h]
             new.h_particles[new_h] = list(self.h_particles[old_h])
-            new.h_rewards[new_h] = list(self.h_rewards[old_h])
-            new.h_cumulative[new_h] = list(self.h_cumulative[old_h])
+            if old_h in self.h_rewards:  # (reading a missing key would add it to this tree)
+                new.h_rewards[new_h] = list(self.h_rewards[old_h])
+                new.h_cumulative[new_h] = list(self.h_cumulative[old_h])
             new.h_observation[new_h] = self.h_observation[old_h]
             new.h_low[new_h], new.h_high[new_h] = self.h_low[old_h], self.h_high[old_h]
             for old_a in self.h_actions[old_h]:
@@ -124,8 +137,8 @@ class SearchTree:
                 for key, old_child in self.a_children[old_a].items():
                     new_ids[old_child] = new.add_observation(new_a, key, None, self.h_depth[old_child] - base_depth)
                     pending.append((old_child, new_ids[old_child]))
-                new.a_child_list[new_a] = [new_ids[old] for old in self.a_child_list[old_a]]
-                new.a_outcomes[new_a] = [new_ids[old] for old in self.a_outcomes[old_a]]
+                if old_a in self.a_outcomes:
+                    new.a_outcomes[new_a] = [new_ids[old] for old in self.a_outcomes[old_a]]
         return new
 
 
