@@ -5,11 +5,13 @@ Sections (``--sections``, comma separated, default all), each printing JSON line
 - ``speed``: POMCP (numba and python backends) on Tiger and Crying Baby at 1000 and 10000 queries per decision,
   plus POMCP-DPW and rollout-only (python) at 1000: median search CPU time per decision, queries per CPU-second,
   and the mean discounted return of the same closed-loop episodes. Tiger uses the peer's settings (depth 20,
-  c 50, one prior visit per action as pomdp_py's ``num_visits_init=1``, random rollouts, 20-step episodes).
+  c 50, one prior visit per action as pomdp_py's ``num_visits_init=1``, random rollouts, 20-step episodes). Then
+  POMCP (python) on RockSample(7, 8) at 1000 queries with the peer script's settings (``ROCKSAMPLE_SETTINGS``).
 - ``peer``: ``/work/shared/peers/pomdp_py_bench.py`` (POMCP on pomdp_py's bundled Tiger, same settings) and
   ``benchmarks/peer_crying_baby.py`` (pomdp_py's POMCP on Crying Baby written against its API, at
   ``CRYING_BABY_SETTINGS``: zero leaf values, depth 30, c 10, no prior visits) run as subprocesses at 1000 and 10000
-  simulations, then ``"bench": "ratio"`` lines: our queries per CPU-second over its.
+  simulations (RockSample(7, 8): 1000, the peer script's settings and its 200-particle belief), then
+  ``"bench": "ratio"`` lines: our queries per CPU-second over its.
   Skipped with a note when pomdp_py is not importable.
 - ``peer-returns``: mean discounted return at the peer's Tiger settings (1000 simulations, 20-step episodes) of
   pomdp_py's POMCP (``--peer-episodes``, run in a subprocess with the peer script's own problem and planner) and
@@ -42,6 +44,7 @@ import time
 import pomdpkit
 from pomdpkit.problems.crying_baby import CryingBaby
 from pomdpkit.problems.light_dark import LightDark1D
+from pomdpkit.problems.rocksample import RockSample
 from pomdpkit.problems.tiger import Tiger
 from pomdpkit.solvers import DPWSolver, POMCPSolver, RolloutSolver
 
@@ -51,6 +54,7 @@ TIGER_OPTIMUM = 19.37
 PEER_SETTINGS = dict(depth=20, exploration_constant=50.0, init_n=1)  # pomdp_py_bench.py's Tiger settings
 TIGER_SETTINGS = dict(depth=30, exploration_constant=30.0, rollout=0.0)  # the return section's POMCP
 CRYING_BABY_SETTINGS = dict(depth=30, exploration_constant=10.0, rollout=0.0)
+ROCKSAMPLE_SETTINGS = dict(depth=30, exploration_constant=5.0, init_n=1, rollout="random")  # the peer script's
 LIGHT_DARK_SETTINGS = dict(depth=20, exploration_constant=100.0)
 LIGHT_DARK_PAPER = {"POMCP": -7.10, "POMCP-DPW": -7.26, "QMDP": -6.37, "POMCPOW": 56.11}
 
@@ -104,6 +108,10 @@ def speed(args) -> dict:
         speed_case(name, problem, "pomcp-dpw", DPWSolver(tree_queries=1000, seed=0, **settings), few)
         rollout = {k: v for k, v in settings.items() if k in ("depth", "rollout")}
         speed_case(name, problem, "rollout", RolloutSolver(tree_queries=1000, seed=0, **rollout), few)
+    # RockSample(7, 8), written in plain Python: its 12,545 states make no small table, so the python backend only
+    solver = POMCPSolver(tree_queries=1000, backend="python", seed=0, **ROCKSAMPLE_SETTINGS)
+    rates[("rocksample", "python", 1000)] = speed_case("rocksample", RockSample(), "pomcp", solver,
+                                                       max(1, args.episodes // 4))
     return rates
 
 
@@ -126,14 +134,19 @@ def peer_available(bench: str, script: pathlib.Path) -> bool:
 
 
 def peer(args, rates: dict) -> None:
-    commands = {"tiger": (PEER, lambda q: [sys.executable, str(PEER), "--sims", str(q), "--decisions",
-                                           str(args.decisions), "--problems", "tiger"]),
+    def bench(problem):
+        return lambda q: [sys.executable, str(PEER), "--sims", str(q), "--decisions", str(args.decisions),
+                          "--problems", problem]
+
+    commands = {"tiger": (PEER, bench("tiger"), (1000, 10000)),
                 "crying-baby": (PEER_CRYING_BABY, lambda q: crying_baby_peer_command(q, "--decisions",
-                                                                                     str(args.decisions)))}
-    for problem, (script, command) in commands.items():
+                                                                                     str(args.decisions)),
+                                (1000, 10000)),
+                "rocksample": (PEER, bench("rocksample"), (1000,))}
+    for problem, (script, command, budgets) in commands.items():
         if not peer_available("peer", script):
             continue
-        for queries in (1000, 10000):
+        for queries in budgets:
             out = subprocess.run(command(queries), capture_output=True, text=True, check=True)
             line = json.loads(out.stdout.strip().splitlines()[-1])
             peer_rate = line["num_sims"] / line["median_plan_cpu_s"]

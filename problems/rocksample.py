@@ -26,6 +26,7 @@ import attrs
 import numpy as np
 
 from pomdpkit import POMDP, Categorical, Deterministic, Step
+from pomdpkit.uniforms import UniformBlock
 
 EXIT = "exit"
 NORTH, SOUTH, EAST, WEST, SAMPLE = "north", "south", "east", "west", "sample"
@@ -62,6 +63,10 @@ class RockSample(POMDP):
     bad_reward: float = -10.0
     exit_reward: float = 10.0
     discount: float = attrs.field(default=0.95, validator=[attrs.validators.gt(0.0), attrs.validators.le(1.0)])
+    _uniform: UniformBlock = attrs.field(factory=UniformBlock, init=False, eq=False, repr=False)
+    _rock_at: dict = attrs.field(init=False, eq=False, repr=False)  # cell -> rock index
+    _checked: dict = attrs.field(init=False, eq=False, repr=False)  # "check-i" -> i
+    _accuracies: dict = attrs.field(init=False, eq=False, repr=False)  # (x, y) -> accuracy of each rock's check
 
     def __attrs_post_init__(self):
         if self.rocks > 16:
@@ -78,6 +83,12 @@ class RockSample(POMDP):
             raise ValueError(f"start {start} is off the grid")
         object.__setattr__(self, "rock_positions", tuple(positions))
         object.__setattr__(self, "start", tuple(start))
+        # lookups that step would otherwise recompute millions of times
+        object.__setattr__(self, "_rock_at", {cell: i for i, cell in enumerate(self.rock_positions)})
+        object.__setattr__(self, "_checked", {f"check-{i}": i for i in range(self.rocks)})
+        cells = [(x, y) for x in range(self.size) for y in range(self.size)]
+        object.__setattr__(self, "_accuracies", {(x, y): tuple(self.accuracy((x, y, ()), i) for i in range(self.rocks))
+                                                 for x, y in cells})
 
     # --- spaces -------------------------------------------------------------------------------------------
     def states(self):
@@ -112,8 +123,9 @@ class RockSample(POMDP):
         if state == EXIT:
             return EXIT, 0.0
         x, y, rocks = state
-        if action in MOVES:
-            dx, dy = MOVES[action]
+        move = MOVES.get(action)
+        if move is not None:
+            dx, dy = move
             if x + dx >= self.size:
                 return EXIT, self.exit_reward
             nx, ny = x + dx, y + dy
@@ -121,12 +133,12 @@ class RockSample(POMDP):
                 return (nx, ny, rocks), 0.0
             return state, 0.0
         if action == SAMPLE:
-            if (x, y) in self.rock_positions:
-                i = self.rock_positions.index((x, y))
+            i = self._rock_at.get((x, y))
+            if i is not None:
                 reward = self.good_reward if rocks[i] else self.bad_reward
                 return (x, y, rocks[:i] + (False,) + rocks[i + 1:]), reward
             return state, 0.0
-        if isinstance(action, str) and action.startswith("check-"):
+        if action in self._checked:
             return state, 0.0
         raise ValueError(f"unknown action {action!r}; actions are {self.actions()}")
 
@@ -146,8 +158,9 @@ class RockSample(POMDP):
 
     def step(self, state, action, rng: np.random.Generator) -> Step:
         next_state, reward = self._next(state, action)
-        if next_state == EXIT or not action.startswith("check-"):
+        rock = self._checked.get(action)
+        if rock is None or next_state == EXIT:
             return Step(next_state, NONE, reward)
-        rock = int(action[len("check-"):])
-        correct = rng.random() < self.accuracy(next_state, rock)
-        return Step(next_state, GOOD if next_state[2][rock] == correct else BAD, reward)
+        x, y, rocks = next_state
+        correct = self._uniform.draw(rng) < self._accuracies[x, y][rock]  # a uniform from a block of rng's
+        return Step(next_state, GOOD if rocks[rock] == correct else BAD, reward)
