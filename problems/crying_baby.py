@@ -7,6 +7,8 @@ step; a sated baby becomes hungry with probability 0.1 when not fed. It cries wi
 
 from __future__ import annotations
 
+import math
+
 import attrs
 import numpy as np
 
@@ -37,10 +39,18 @@ class CryingBaby(POMDP):
     _outcomes: dict = attrs.field(init=False, eq=False, repr=False)
 
     def __attrs_post_init__(self):
-        # step's outcomes are few: each Step is built once here (building one costs as much as the rest of a step).
-        # _outcomes[state][action][next_state] = (quiet, crying).
-        outcomes = {s: {a: {s2: (Step(s2, QUIET, self.reward(s, a)), Step(s2, CRY, self.reward(s, a)))
-                            for s2 in (HUNGRY, SATED)} for a in (FEED, IGNORE)} for s in (HUNGRY, SATED)}
+        # step draws (next state, observation) from their joint distribution under the explicit parts below,
+        # tabulated here once: _outcomes[state][action] = ((cumulative probability, Step), ...), likeliest first.
+        outcomes: dict = {HUNGRY: {}, SATED: {}}
+        for s in (HUNGRY, SATED):
+            for a in (FEED, IGNORE):
+                t = self.transition(s, a)
+                joint = [(p * self.observation(a, s2).pdf(o), Step(s2, o, self.reward(s, a)))
+                         for s2, p in zip(t.values, t.probabilities, strict=True) for o in (CRY, QUIET)]
+                joint = sorted((pair for pair in joint if pair[0] > 0.0), key=lambda pair: -pair[0])
+                cumulative = np.cumsum([p for p, _ in joint]).tolist()
+                cumulative[-1] = math.inf  # rounding must never leave a uniform past the last outcome
+                outcomes[s][a] = tuple(zip(cumulative, (step for _, step in joint), strict=True))
         object.__setattr__(self, "_outcomes", outcomes)
 
     def states(self):
@@ -71,17 +81,14 @@ class CryingBaby(POMDP):
         return (self.hungry_cost if state == HUNGRY else 0.0) + (self.feed_cost if action == FEED else 0.0)
 
     def step(self, state, action, rng: np.random.Generator) -> Step:
-        # The explicit parts above, written out because solvers call it millions of times: uniforms from a block
-        # of rng's, and one of the outcomes built in __attrs_post_init__.
-        if action == FEED:
-            next_state = SATED
-        elif state == HUNGRY:
-            next_state = HUNGRY
-        else:
-            next_state = HUNGRY if self._uniform.draw(rng) < self.p_become_hungry else SATED
-        p_cry = self.p_cry_hungry if next_state == HUNGRY else self.p_cry_sated
+        # A draw from the explicit parts above, tabulated in __attrs_post_init__ because solvers call step millions
+        # of times: one uniform (from a block of rng's) picks the outcome.
+        u = self._uniform.draw(rng)
         try:
-            return self._outcomes[state][action][next_state][self._uniform.draw(rng) < p_cry]
+            outcomes = self._outcomes[state][action]
         except KeyError:
             raise ValueError(f"CryingBaby.step({state!r}, {action!r}): states are {self.states()}, actions "
                              f"{self.actions()}") from None
+        for cumulative, outcome in outcomes:
+            if u < cumulative:
+                return outcome

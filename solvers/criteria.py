@@ -10,6 +10,9 @@ the same rule; a test checks they pick the same actions.
 - :class:`NormalizedUCB` (the default): UCB1 whose c is ``c`` times the spread of the returns simulated from h so
   far (max - min). The bonus thus scales with the problem's rewards by itself: ``c`` is unitless.
 - :class:`RoundRobin`: the actions in turn, the same number of simulations each (rollout-only planning).
+
+A criterion whose selector never reads ``h_low`` / ``h_high`` says so with ``reads_spread = False``; the Python loop
+then does not track them (the compiled engine always does).
 """
 
 from __future__ import annotations
@@ -65,6 +68,7 @@ def _upper_bound_selector(tree: SearchTree, c: float, normalized: bool) -> Calla
 class UCB1:
     """UCB1 with exploration constant ``c`` (reward units)."""
 
+    reads_spread = False
     c: float = attrs.field(default=1.0, validator=_finite_at_least_zero)
 
     def selector(self, tree: SearchTree) -> Callable[[int], int]:
@@ -102,6 +106,8 @@ class NormalizedUCB:
 @attrs.frozen
 class RoundRobin:
     """Each action in turn (by the node's visit count)."""
+
+    reads_spread = False
 
     def selector(self, tree: SearchTree) -> Callable[[int], int]:
         """A function ``h -> action node id``: the action whose turn it is at history node ``h`` of ``tree``."""

@@ -168,6 +168,7 @@ class TreeSearchPlanner(OnlinePlanner):
         if weighted:
             h_rewards, h_cumulative, h_observation = tree.h_rewards, tree.h_cumulative, tree.h_observation
             density, bisect = problem.observation, bisect_right
+        track_spread = getattr(shape.criterion, "reads_spread", True)  # h_low, h_high: what NormalizedUCB reads
         clock = time.perf_counter
         uniforms, position = [], _UNIFORM_BLOCK  # revisit draws: one numpy call for many, drawn on first use
         max_depth = 0
@@ -258,10 +259,11 @@ class TreeSearchPlanner(OnlinePlanner):
                 q = a_value[a]
                 a_value[a] = q + (value - q) / n
                 h_visits[hh] += 1
-                if value < h_low[hh]:
-                    h_low[hh] = value
-                if value > h_high[hh]:
-                    h_high[hh] = value
+                if track_spread:
+                    if value < h_low[hh]:
+                        h_low[hh] = value
+                    if value > h_high[hh]:
+                        h_high[hh] = value
             if d > max_depth:
                 max_depth = d
             done += 1

@@ -35,6 +35,8 @@ def test_documented_defaults():
 @pytest.mark.parametrize("params, fragment", [
     ({"exploration_constant": -1.0}, "exploration_constant must be a finite number >= 0"),
     ({"exploration_constant": math.inf}, "exploration_constant must be a finite number >= 0"),
+    ({"exploration_constant": math.nan}, "exploration_constant must be a finite number >= 0"),
+    ({"init_q": -math.inf}, "init_q must be a finite number"),
     ({"criterion": "ucb2"}, "criterion must be None"),
     ({"tree_queries": 0}, "tree_queries must be an integer >= 1"),
     ({"depth": 0}, "depth must be an integer >= 1"),
@@ -138,3 +140,16 @@ def test_solve_rejects_a_problem_without_a_generative_model():
 
     with pytest.raises(TypeError, match="implement step"):
         DPWSolver().solve(NoModel())
+
+
+@pytest.mark.parametrize("criterion", [UCB1, NormalizedUCB])
+@pytest.mark.parametrize("c", [math.inf, -math.inf, math.nan, -1.0])
+def test_a_criterion_refuses_a_constant_that_is_not_finite_and_at_least_zero(criterion, c):
+    with pytest.raises(ValueError, match=f"{criterion.__name__}.c must be a finite number >= 0, got {c}"):
+        criterion(c=c)
+
+
+def test_make_solver_refuses_an_infinite_exploration_constant_in_one_line():
+    with pytest.raises(ValueError) as error:
+        pomdpkit.make_solver("pomcp", exploration_constant=float("inf"))
+    assert "\n" not in str(error.value) and "got inf" in str(error.value)

@@ -194,6 +194,24 @@ def test_a_nan_reward_is_named_with_its_state_and_action(backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+def test_the_planning_model_is_checked_once(tiger, backend, monkeypatch):
+    from pomdpkit.solvers import backend as backend_module
+    from pomdpkit.solvers import planner as planner_module
+
+    checked = []
+
+    def counting(problem, solver_name):
+        checked.append(solver_name)
+        original(problem, solver_name)
+
+    original = planner_module.require_planning_model
+    monkeypatch.setattr(planner_module, "require_planning_model", counting)
+    monkeypatch.setattr(backend_module, "require_planning_model", counting)
+    planner = POMCPSolver(tree_queries=10, depth=3, seed=0, backend=backend).solve(tiger)
+    assert planner.backend == backend and checked == ["POMCPSolver"]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_search_without_observe_does_not_reuse_a_stale_tree(tiger, backend):
     planner = POMCPSolver(tree_queries=100, depth=5, seed=3, backend=backend).solve(tiger)
     belief = uniform_belief(tiger)
