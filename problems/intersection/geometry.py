@@ -12,6 +12,10 @@ a straight exit.
 A car's footprint is a rectangle (length x width) centred on the car, its long side along the heading:
 :func:`footprint` gives its corners (for drawing), :func:`rectangles_overlap` decides whether two overlap, for the
 planning model's reference step and the SUMO world's contact test alike (the compiled kernels are its twin).
+
+Buildings (:meth:`TJunctionGeometry.buildings`) stand at the junction's two southern corners, beside the minor
+road and the near lane, and hide the main road from a driver waiting on the minor road; ``visibility.py`` decides
+what the ego sees past them. Their layouts are named by :data:`OCCLUSION_LAYOUTS`.
 """
 
 from __future__ import annotations
@@ -57,6 +61,23 @@ def _arc(center, radius, start_angle, end_angle, n):
     """Points on a circle, angles in the usual math convention (counter-clockwise from east)."""
     a = np.linspace(start_angle, end_angle, n)
     return np.column_stack([center[0] + radius * np.cos(a), center[1] + radius * np.sin(a)])
+
+
+OCCLUSION_LAYOUTS: dict[str, float | None] = {"none": None, "corners": 2.0, "tight": 1.0}
+"""The named building layouts: the setback (m) of both corner buildings from the road's edges (the minor road's
+and the near lane's), None for no buildings (the open junction). From the stop line the ego sees about 15 m of the
+near lane past ``corners`` and 9 m past ``tight``; its front 1.2 m and 0.3 m past the stop line sees all."""
+
+BUILDING_DEPTH = 60.0
+"""How far (m) each corner building extends away from the roads: beyond any sight line the sensor range allows."""
+
+
+def occlusion_layout(value: str) -> str:
+    """``value`` if it names a layout of :data:`OCCLUSION_LAYOUTS`, else a ValueError naming them."""
+    if value not in OCCLUSION_LAYOUTS:
+        raise ValueError(f"occlusion must be one of {', '.join(OCCLUSION_LAYOUTS)} (the building layouts), "
+                         f"got {value!r}")
+    return value
 
 
 @attrs.frozen
@@ -113,6 +134,29 @@ class TJunctionGeometry:
     def stop_line_s(self) -> float:
         """Arc length of the stop line on either ego path (the ego starts there, front bumper on the line)."""
         return self.ego_approach
+
+    # --- buildings ------------------------------------------------------------------------------------------
+    def buildings(self, layout: str) -> tuple[np.ndarray, ...]:
+        """The buildings of ``layout`` (a name of :data:`OCCLUSION_LAYOUTS`): rectangles as (4, 2) corner arrays,
+        counter-clockwise; west of the minor road (south-west corner) and east of it (south-east corner)."""
+        setback = OCCLUSION_LAYOUTS[occlusion_layout(layout)]
+        if setback is None:
+            return ()
+        top = -self.lane_width - setback  # the buildings' north faces, south of the near lane
+        west, east = -setback, self.lane_width + setback  # their faces beside the minor road (x in [0, lane])
+        d = BUILDING_DEPTH
+        return (_rectangle(west - d, top - d, west, top), _rectangle(east, top - d, east + d, top))
+
+    def packed_buildings(self, layout: str) -> np.ndarray:
+        """``buildings(layout)`` as one float vector: their number, then 8 coordinates (x0, y0, ..., x3, y3) each:
+        the layout ``visibility.py`` reads."""
+        polygons = self.buildings(layout)
+        return np.concatenate([[float(len(polygons))], *(p.reshape(-1) for p in polygons)])
+
+
+def _rectangle(x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
+    """The axis-aligned rectangle [x0, x1] x [y0, y1] as (4, 2) corners, counter-clockwise."""
+    return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float)
 
 
 def footprint(x: float, y: float, theta: float, length: float, width: float) -> np.ndarray:

@@ -6,6 +6,9 @@ mode (CV, CA), mode probability update, with the measurement built by ``dynamics
 
 ``TJunctionBelief.sample(rng)`` draws a full planner state: per car a mode from the mode probabilities, then the
 physical state from that mode's Gaussian.
+
+Behind buildings (the problem's ``occlusion``), the updater also holds a phantom car at the edge of what the ego
+sees on each lane (``phantoms.py``), placed anew after every observation; ``TJunctionBelief.phantoms`` marks them.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from pomdpkit.imm import IMMState
 
 from ..observation import EgoState, Observation
 from .dynamics import square_root
+from .phantoms import is_phantom, phantom_measurements
 from .scene import InitialScene, compiled_kernels
 from .state import NOISE_MODE, PHYSICAL, RUNNING, TRANSITION_NOISE, TJunctionState
 
@@ -61,6 +65,11 @@ class TJunctionBelief(Distribution):
     def n_cars(self) -> int:
         """The number of tracked cars."""
         return len(self.ids)
+
+    @property
+    def phantoms(self) -> np.ndarray:
+        """Which tracks are phantoms (``phantoms.py``), not cars the ego sees, (n,) bool."""
+        return np.array([is_phantom(i) for i in self.ids], dtype=bool)
 
     @property
     def mode_probabilities(self) -> np.ndarray:
@@ -120,7 +129,7 @@ class TJunctionUpdater(Updater):
             return prior
         if isinstance(prior, Observation):
             z, R = self.sensor.linear_measurement(prior.cars)
-            return self._belief(prior.ego, prior.ids, self.new_tracks(z, R), prior.time)
+            return self._with_phantoms(prior.ego, prior.ids, self.new_tracks(z, R), prior.time)
         if isinstance(prior, InitialScene):
             mean, cov = prior.track_moments()
             tracks = IMMState.from_gaussian(mean, cov, prior.mode_probabilities, n_models=2)
@@ -131,6 +140,14 @@ class TJunctionUpdater(Updater):
 
     def _belief(self, ego, ids, tracks, time) -> TJunctionBelief:
         return TJunctionBelief(ego, ids, tracks, time, use_kernels=self.problem.use_kernels)
+
+    def _with_phantoms(self, ego, ids, tracks, time) -> TJunctionBelief:
+        """The belief of the observed cars' ``tracks``, plus the phantoms where buildings hide the road."""
+        if self.problem.occlusion != "none":
+            phantom_ids, z, R = phantom_measurements(self.problem, ego.s)
+            if phantom_ids:
+                ids, tracks = (*ids, *phantom_ids), tracks.concatenate(self.new_tracks(z, R))
+        return self._belief(ego, ids, tracks, time)
 
     def new_tracks(self, z: np.ndarray, R: np.ndarray) -> IMMState:
         """Tracks started from single measurements [z_x, z_y, z_vx, z_vy] (m, 4) with covariances (m, 4, 4):
@@ -149,7 +166,8 @@ class TJunctionUpdater(Updater):
     # --- one step -----------------------------------------------------------------------------------------
     def update(self, belief: TJunctionBelief, action: Any, observation: Observation) -> TJunctionBelief:
         """Predict every track to the observation's time, update the tracks whose id is observed, start tracks for
-        new ids and drop the tracks of cars no longer observed. The ego's state is the observed one."""
+        new ids and drop the tracks of cars no longer observed (and the phantoms: placed anew where the ego cannot
+        see). The ego's state is the observed one."""
         if not isinstance(observation, Observation):
             raise TypeError(f"TJunctionUpdater.update needs an Observation, got {type(observation).__name__}")
         steps = max(1, round((observation.time - belief.time) / self.problem.dt))
@@ -166,5 +184,5 @@ class TJunctionUpdater(Updater):
         if new:
             tracks = tracks.concatenate(self.new_tracks(z[new], R[new]))
         order = np.argsort(np.array(seen + new, dtype=int), kind="stable")  # back to the observation's order
-        return self._belief(observation.ego, observation.ids, tracks.take(order), observation.time)
+        return self._with_phantoms(observation.ego, observation.ids, tracks.take(order), observation.time)
 

@@ -1,4 +1,5 @@
-"""Compiled (numba) kernels of the T-junction's model: the generative step, belief sampling, the compiled model.
+"""Compiled (numba) kernels of the T-junction's model: the generative step, the compiled model (and, re-exported from
+``sampling.py``, belief sampling).
 
 Distances are compared squared and lengths taken as sqrt(x^2 + y^2), not ``math.hypot`` (4x slower here; the
 values agree with the reference's ``np.hypot`` to the last bit or two).
@@ -22,6 +23,7 @@ vector, the *model* (built by :func:`pack_model`):
 - ``[DYNAMICS, +144)``: (2, 2, 6, 6): per mode (CV, CA) the transition matrix F and the noise factor S (S S^T = Q),
   both block-diagonal per axis (checked): the transition sums the 36 terms of the two 3 x 3 blocks;
 - ``[NOISE_COLUMNS, +12)``: (2, 6): per mode, 1 where a column of S is not zero (its normal is drawn), else 0;
+- ``[SIGHT, +SIGHT_SIZE)``: what the ego sees past the buildings (``visibility.sight_block``);
 - ``[PATH, end)``: (k, 6): the ego path's vertices, rows [s, x, y, heading of the segment starting there, its sin,
   its cos] (sin and cos by ``math``, as numba computes them: a lookup saves ~45 ns per step of a rollout).
 """
@@ -37,6 +39,8 @@ from scipy.special import ndtr
 from pomdpkit.compiled_random import new_stream, standard_normal, uniform
 
 from ..reward import ACCELERATIONS
+from ..visibility import SIGHT_SIZE, car_seen
+from .sampling import sample_state, sample_state_into, sample_states  # noqa: F401 (the belief's, re-exported)
 from .state import (
     CAR_FIELDS,
     COLLIDED,
@@ -64,7 +68,8 @@ THRESHOLDS = N_PARAMS
 CV_PROBABILITY = THRESHOLDS + 2
 DYNAMICS = CV_PROBABILITY + 2
 NOISE_COLUMNS = DYNAMICS + 2 * 2 * 6 * 6
-PATH = NOISE_COLUMNS + 2 * 6
+SIGHT = NOISE_COLUMNS + 2 * 6
+PATH = SIGHT + SIGHT_SIZE
 
 
 def pack_model(problem) -> np.ndarray:
@@ -91,7 +96,7 @@ def pack_model(problem) -> np.ndarray:
     table = np.column_stack([path.s, path.points, headings, [math.sin(h) for h in headings],
                              [math.cos(h) for h in headings]])
     used = np.any(S != 0.0, axis=1).astype(float)  # (2, 6): the columns of each mode's S that are not zero
-    return np.concatenate([p, thresholds, ndtr(thresholds), dynamics.reshape(-1), used.reshape(-1),
+    return np.concatenate([p, thresholds, ndtr(thresholds), dynamics.reshape(-1), used.reshape(-1), problem.sight,
                            table.reshape(-1)])
 
 
@@ -232,16 +237,23 @@ def transition_into(state, action_index, noise, model, nxt):
     return reward
 
 
+@njit(cache=True, inline="always")
+def sensor(state, model):
+    """The ego's sensor (x, y): its front bumper on the path; (0, 0), unused, without buildings."""
+    return path_frame(model, state[EGO_S])[:2] if model[SIGHT + 3] != 0.0 else (0.0, 0.0)
+
+
 @njit(cache=True)
 def measure(state, noise, model):
-    """Observation rows [z_x, z_y, theta, z_v] (m, 4) of the cars in sensor range, in car order."""
+    """Observation rows [z_x, z_y, theta, z_v] (m, 4) of the cars the ego sees, in car order."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
     rows = np.empty((n, 4))
     m = 0
+    sx, sy = sensor(state, model)
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         x, vx, y, vy = state[base], state[base + 1], state[base + 3], state[base + 4]
-        if x * x + y * y > model[SENSOR_RANGE] ** 2:
+        if not car_seen(sx, sy, x, vx, y, vy, model, SIGHT):
             continue
         rows[m, 0] = x + model[SIGMA_POSITION] * noise[i, NOISE_SENSOR]
         rows[m, 1] = y + model[SIGMA_POSITION] * noise[i, NOISE_SENSOR + 1]
@@ -256,38 +268,6 @@ def step(state, action_index, noise, model):
     """The generative step: (next state, observation rows of the cars in sensor range, reward)."""
     nxt, reward = transition(state, action_index, noise, model)
     return nxt, measure(nxt, noise, model), reward
-
-
-# --- belief sampling ---------------------------------------------------------------------------------------------
-@njit(cache=True)
-def sample_state(header, means, factors, cumulative, noise):
-    """A state vector: ``header`` (HEADER,), then per track a mode drawn by comparing Phi(noise[i, 6]) with the
-    cumulative mode probabilities (n, M) and the physical state means[i, mode] + factors[i, mode] @ noise[i, :6]
-    (shapes (n, M, 6) and (n, M, 6, 6))."""
-    out = np.empty(HEADER + CAR_FIELDS * cumulative.shape[0])
-    sample_state_into(header, means, factors, cumulative, noise, out)
-    return out
-
-
-@njit(cache=True, inline="always")
-def sample_state_into(header, means, factors, cumulative, noise, out):
-    """:func:`sample_state` written into ``out`` (no allocation: a belief draws thousands per decision)."""
-    n, M = cumulative.shape
-    out[:HEADER] = header
-    for i in range(n):
-        u = 0.5 * math.erfc(-noise[i, NOISE_MODE] / math.sqrt(2.0))
-        mode = M - 1
-        for m in range(M - 1):
-            if u < cumulative[i, m]:
-                mode = m
-                break
-        base = HEADER + CAR_FIELDS * i
-        for r in range(6):
-            total = means[i, mode, r]
-            for c in range(6):
-                total += factors[i, mode, r, c] * noise[i, c]
-            out[base + r] = total
-        out[base + MODE] = mode
 
 
 # --- the compiled model (``pomdpkit.compiled``): what the compiled POMCP-DPW calls ---------------------------------
@@ -326,9 +306,10 @@ def search_step(state, action_index, rng, data, out):
     n = (state.shape[0] - HEADER) // CAR_FIELDS
     reward = transition_into(state, action_index, draw_noise(state, 1, new_stream(rng), model)[0], model, out)
     key = 0
+    sx, sy = sensor(out, model)
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
-        if out[base] ** 2 + out[base + 3] ** 2 <= model[SENSOR_RANGE] ** 2:
+        if car_seen(sx, sy, out[base], out[base + 1], out[base + 3], out[base + 4], model, SIGHT):
             key = -1
             break
     return reward, key
@@ -342,10 +323,11 @@ def search_observe(next_state, action_index, rng, data):
     n = (next_state.shape[0] - HEADER) // CAR_FIELDS
     out = np.zeros(4 * n)
     stream = new_stream(rng)
+    sx, sy = sensor(next_state, model)
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         x, vx, y, vy = next_state[base], next_state[base + 1], next_state[base + 3], next_state[base + 4]
-        if x * x + y * y <= model[SENSOR_RANGE] ** 2:
+        if car_seen(sx, sy, x, vx, y, vy, model, SIGHT):
             out[4 * i] = 1.0
             out[4 * i + 1] = x + model[SIGMA_POSITION] * standard_normal(stream)
             out[4 * i + 2] = y + model[SIGMA_POSITION] * standard_normal(stream)
@@ -361,10 +343,11 @@ def search_log_likelihood(observation, action_index, next_state, data):
     n = (next_state.shape[0] - HEADER) // CAR_FIELDS
     sp, sv = max(model[SIGMA_POSITION], 1e-6), max(model[SIGMA_SPEED], 1e-6)
     total = 0.0
+    sx, sy = sensor(next_state, model)
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         x, vx, y, vy = next_state[base], next_state[base + 1], next_state[base + 3], next_state[base + 4]
-        seen = x * x + y * y <= model[SENSOR_RANGE] ** 2
+        seen = car_seen(sx, sy, x, vx, y, vy, model, SIGHT)
         if seen != (observation[4 * i] != 0.0):
             return -np.inf
         if seen:
@@ -379,19 +362,3 @@ def search_log_likelihood(observation, action_index, next_state, data):
 def search_is_terminal(state, data):
     """``CompiledModel.is_terminal``: collided or crossed."""
     return state[STATUS] != RUNNING
-
-
-@njit(cache=True)
-def sample_states(header, means, factors, cumulative, count, rng):
-    """``count`` state vectors (count, HEADER + CAR_FIELDS * n) drawn by :func:`sample_state`, their normals from
-    one stream seeded by ``rng``."""
-    n = cumulative.shape[0]
-    out = np.empty((count, HEADER + CAR_FIELDS * n))
-    noise = np.empty((n, TRANSITION_NOISE))
-    stream = new_stream(rng)
-    for k in range(count):
-        for i in range(n):
-            for c in range(TRANSITION_NOISE):
-                noise[i, c] = standard_normal(stream)
-        sample_state_into(header, means, factors, cumulative, noise, out[k])
-    return out

@@ -5,8 +5,10 @@
 - Actions: ``reward.ACCELERATIONS`` (m/s^2), applied for ``dt`` = 0.25 s.
 - Transition: the ego moves along ``geometry.ego_path(turn)``; each car switches mode by ``switching`` and moves
   under its mode's linear-Gaussian dynamics (``dynamics.MotionModel``).
-- Observation (:class:`~.observation.Observation`): the ego exactly; per car within ``sensor_range`` its centre
-  with noise ``sigma_position``, its exact heading atan2(vx, vy) and its speed with noise ``sigma_speed``.
+- Observation (:class:`~.observation.Observation`): the ego exactly; per car within ``sensor_range`` that the
+  ego sees past the buildings of ``occlusion`` (``geometry.OCCLUSION_LAYOUTS``, ``visibility.py``: none for
+  ``none``, the default) its centre with noise ``sigma_position``, its exact heading atan2(vx, vy) and its speed
+  with noise ``sigma_speed``. A car hidden behind a building is not observed.
 - Reward: ``reward.Reward`` (paper Table I). Terminal on collision (the footprints, 5 x 1.8 m, inflated by
   ``collision_margin``, overlap) or crossing (the ego's front reaches the end of its path).
 
@@ -37,9 +39,10 @@ import numpy as np
 from pomdpkit import POMDP, Step
 from pomdpkit.compiled import CompiledModel
 
-from ..geometry import Path, TJunctionGeometry
+from ..geometry import Path, TJunctionGeometry, occlusion_layout
 from ..observation import EgoState, Observation
 from ..reward import ACCELERATIONS, Reward
+from ..visibility import sight_block
 from . import reference
 from .dynamics import MotionModel, SensorModel, car_imm
 from .scene import InitialScene, compiled_kernels
@@ -91,6 +94,9 @@ class TJunction(POMDP):
     sigma_speed: float = attrs.field(default=0.1)
     sigma_cross: float = attrs.field(default=0.01)
     sensor_range: float = attrs.field(default=100.0)
+    occlusion: str = attrs.field(default="none", converter=occlusion_layout)  # the buildings; the belief's phantoms:
+    phantom_speed: float = attrs.field(default=13.88, validator=attrs.validators.ge(0))  # m/s, towards the junction
+    phantom_position_std: float = attrs.field(default=0.5, validator=attrs.validators.gt(0))  # m, along the lane
     collision_margin: float = attrs.field(default=0.5, validator=attrs.validators.ge(0))
     max_speed: float = attrs.field(default=13.88, validator=attrs.validators.gt(0))
     dt: float = attrs.field(default=0.25, validator=attrs.validators.gt(0))
@@ -106,6 +112,7 @@ class TJunction(POMDP):
     motion: MotionModel = attrs.field(init=False)
     sensor: SensorModel = attrs.field(init=False)
     path: Path = attrs.field(init=False, repr=False)  # the ego's path; arc length 0 is 10 m before the stop line
+    sight: np.ndarray = attrs.field(init=False, repr=False)  # visibility.sight_block of the buildings
     motion_arrays: tuple = attrs.field(init=False, repr=False)  # F (2, 6, 6), S (2, 6, 6), switch thresholds (2,)
     _model_vector: Any = attrs.field(init=False, repr=False)
     _rewards: dict = attrs.field(init=False, repr=False)  # action -> reward by next status (RUNNING, COLLIDED, CROSSED)
@@ -118,6 +125,9 @@ class TJunction(POMDP):
             raise ValueError(f"spawn_range ({self.spawn_range} m) must keep the cars on the main road "
                              f"(|x| <= {self.geometry.main_half_length} m)")
         set_(self, "path", self.geometry.ego_path(self.turn))
+        g = self.geometry
+        set_(self, "sight", sight_block(g.packed_buildings(self.occlusion), self.sensor_range, g.car_length / 2,
+                                        g.car_width / 2))
         F, _ = self.motion.matrices()
         set_(self, "motion_arrays", (F, self.motion.noise_factors(), self.motion.switch_thresholds()))
         kernels = self._kernels
@@ -168,7 +178,7 @@ class TJunction(POMDP):
         noise = rng.standard_normal((n, STEP_NOISE))
         if self._kernels is not None:
             nxt, rows, reward = self._kernels.step(vector, index, noise, self._model_vector)
-            ids = state.ids if rows.shape[0] == n else self._ids_in_range(nxt, state.ids)
+            ids = state.ids if rows.shape[0] == n else self._ids_seen(nxt, state.ids)
         else:
             nxt, rows, in_range, reward = reference.reference_step(self, vector, ACCELERATIONS[index], noise)
             rows = rows[in_range]
@@ -176,16 +186,17 @@ class TJunction(POMDP):
         s, v, a, time = nxt[:4].tolist()
         return Step(TJunctionState(nxt, state.ids), _fast_observation(_fast_ego(s, v, a), ids, rows, time), reward)
 
-    def _ids_in_range(self, vector: np.ndarray, ids: tuple) -> tuple:
-        cars = vector[HEADER:].reshape(-1, CAR_FIELDS)
-        in_range = np.hypot(cars[:, 0], cars[:, 3]) <= self.sensor.sensor_range
-        return tuple(i for i, keep in zip(ids, in_range.tolist(), strict=True) if keep)
+    def _ids_seen(self, vector: np.ndarray, ids: tuple) -> tuple:
+        cars = vector[HEADER:].reshape(-1, CAR_FIELDS)[:, :6]
+        seen = reference.seen(self, vector[0], cars, np.hypot(cars[:, 0], cars[:, 3]) <= self.sensor.sensor_range)
+        return tuple(i for i, keep in zip(ids, seen.tolist(), strict=True) if keep)
 
     def noiseless_observation(self, state: TJunctionState) -> Observation:
-        """What a perfect sensor would report in ``state`` (cars within sensor range)."""
+        """What a perfect sensor would report in ``state`` (the cars the ego sees)."""
         rows, in_range = reference.measure(state.cars, self.sensor, np.zeros((state.n_cars, 3)))
-        ids = tuple(i for i, keep in zip(state.ids, in_range, strict=True) if keep)
-        return Observation(state.ego, ids, rows[in_range], state.time)
+        seen = reference.seen(self, state.ego.s, state.cars, in_range)
+        ids = tuple(i for i, keep in zip(state.ids, seen, strict=True) if keep)
+        return Observation(state.ego, ids, rows[seen], state.time)
 
     def compiled_model(self) -> CompiledModel | None:
         """The model as compiled kernels (``pomdpkit.compiled``) for the compiled POMCP-DPW; None without numba

@@ -8,7 +8,7 @@ One step of ``dt``: (1) the ego moves along its path under the action; (2) each 
 probability ``switching[mode]`` and the car moves under its new mode's linear-Gaussian dynamics; (3) the step
 collides when the ego's footprint overlaps a car's (oriented rectangles, inflated by ``collision_margin``) and
 crosses when the ego reaches the end of its path; (4) reward from ``Reward``; (5) cars within the sensor range
-are measured.
+that the ego sees past the buildings (``visibility.py``, from its front bumper) are measured.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from ..geometry import rectangles_overlap
+from ..visibility import car_seen
 from .state import (
     CAR_FIELDS,
     COLLIDED,
@@ -83,6 +84,16 @@ def measure(cars: np.ndarray, sensor, normals: np.ndarray) -> tuple[np.ndarray, 
     return rows, np.hypot(cars[:, 0], cars[:, 3]) <= sensor.sensor_range
 
 
+def seen(problem, s: float, cars: np.ndarray, in_range: np.ndarray) -> np.ndarray:
+    """Which of the ``cars`` (n, 6) in sensor range (``in_range``, (n,)) the ego, its front bumper at arc length
+    ``s``, sees past the buildings (``problem.sight``, ``visibility.car_seen``), (n,)."""
+    if not problem.sight[3]:
+        return in_range
+    sx, sy, _ = problem.path.pose(s)
+    return in_range & np.array([car_seen(float(sx), float(sy), *map(float, c[[0, 1, 3, 4]]), problem.sight, 0)
+                                for c in cars], dtype=bool).reshape(-1)
+
+
 def reference_transition(problem, vector: np.ndarray, action: float,
                          noise: np.ndarray) -> tuple[np.ndarray, float]:
     """One step of ``problem`` (a TJunction) from state ``vector`` under ``action`` (m/s^2) without observing:
@@ -114,9 +125,9 @@ def reference_transition(problem, vector: np.ndarray, action: float,
 
 def reference_step(problem, vector: np.ndarray, action: float,
                    noise: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """One generative step: the next state vector, the observation rows of all cars (n, 4), which cars are in
-    sensor range (n,) and the reward. ``noise`` (n, STEP_NOISE) standard normals."""
+    """One generative step: the next state vector, the observation rows of all cars (n, 4), which cars the ego
+    sees (n,) and the reward. ``noise`` (n, STEP_NOISE) standard normals."""
     next_vector, reward = reference_transition(problem, vector, action, noise)
     cars = next_vector[HEADER:].reshape(-1, CAR_FIELDS)[:, :PHYSICAL]
     rows, in_range = measure(cars, problem.sensor, noise[:, NOISE_SENSOR:NOISE_SENSOR + 3])
-    return next_vector, rows, in_range, reward
+    return next_vector, rows, seen(problem, next_vector[EGO_S], cars, in_range), reward

@@ -16,6 +16,10 @@ follows no leader: after its turn the exit lane ahead is clear in this scenario 
 and of having started to cross): the SUMO baseline. Its forms on planner states, for rollouts, are in
 ``rollouts.py``. :class:`StopLineYield` (beyond the paper, ``presets.improved_planner``): the planner leaves the
 stop line only when the gap check passes.
+
+Both rules see only the cars the ego sees: behind buildings they leave out the belief's phantom cars
+(``planning/phantoms.py``), the baseline's limited view; the planner around the stop-line rule does plan with them.
+Behind buildings the stop-line rule also creeps forward to look (:class:`StopLineYield`).
 """
 
 from __future__ import annotations
@@ -92,10 +96,10 @@ class TTCPolicy(Policy):
         self.crossing = False
 
     def min_ttc(self, belief) -> float:
-        """Minimum TTC (s) over the tracked cars, from each track's combined mean."""
-        if belief.n_cars == 0:
+        """Minimum TTC (s) over the tracked cars the ego sees (no phantoms), from each track's combined mean."""
+        mean = belief.mean()[~belief.phantoms] if belief.n_cars else np.zeros((0, 6))
+        if not len(mean):
             return math.inf
-        mean = belief.mean()
         ego_x, ego_vx = _ego_line(self.problem, belief.ego.s, belief.ego.v)
         return float(time_to_collision(ego_x, ego_vx, mean[:, 0], mean[:, 1], self.problem.geometry.car_length).min())
 
@@ -128,6 +132,14 @@ def conflicting_lanes(problem) -> tuple[bool, bool]:
     return (bool(np.min(np.abs(y - g.eastbound_y)) < reach), bool(np.min(np.abs(y - g.westbound_y)) < reach))
 
 
+def creep_limit(problem) -> float:
+    """The arc length (m) of the ego's front where its path reaches the near lane's edge (y = -lane_width): as far
+    as it may creep to look without reaching into a lane (a car there spans y >= -lane_width / 2 - width / 2)."""
+    s = np.linspace(problem.stop_line_s, problem.path.length, 4001)
+    _, y, _ = problem.path.pose(s)
+    return float(s[np.argmax(y >= -problem.geometry.lane_width)])
+
+
 class StopLineYield(Policy):
     """A planner that may leave the stop line only when no car's TTC is within ``threshold`` (s).
 
@@ -138,13 +150,22 @@ class StopLineYield(Policy):
     belief's mean, as :class:`TTCPolicy`, over the cars of the lanes its path crosses or joins: the right turn
     ignores the far lane) says "wait", it waits without searching; otherwise ``planner`` decides.
     ``action_info`` reports the planner's info, or ``{"ttc": ..., "held": True}`` when it held.
+
+    Behind buildings, while a phantom (a car the ego cannot see, ``planning/phantoms.py``) of a lane its path
+    conflicts with has a TTC within ``threshold``, the ego creeps: it accelerates to ``creep_speed`` (m/s) and
+    holds it, and stops where its front reaches the near lane's edge (:func:`creep_limit`), out of every lane, so
+    the cars it sees do not matter. The planner cannot learn that creeping shows it more road: its model moves
+    the phantom on, whereas the belief places it anew at the edge of the view after every step, so the planner
+    waits for a car that never comes. ``action_info`` then reports ``{"phantom_ttc": ..., "creeping": True}``.
     """
 
-    def __init__(self, planner, problem, threshold: float = 4.5):
+    def __init__(self, planner, problem, threshold: float = 4.5, creep_speed: float = 1.0):
         self.planner = planner
         self.problem = problem
         self.threshold = float(threshold)
+        self.creep_speed = float(creep_speed)
         self._lanes = conflicting_lanes(problem)
+        self._creep_limit = creep_limit(problem)
 
     @property
     def solver(self):
@@ -160,13 +181,14 @@ class StopLineYield(Policy):
     def seed(self, rng: np.random.Generator) -> None:
         self.planner.seed(rng)
 
-    def min_ttc(self, belief) -> float:
-        """Minimum TTC (s) over the tracked cars of the lanes the ego's path conflicts with (track means)."""
+    def min_ttc(self, belief, phantoms: bool = False) -> float:
+        """Minimum TTC (s) over the tracked cars the ego sees (``phantoms`` True: over the phantoms instead) of the
+        lanes the ego's path conflicts with (track means)."""
         near, far = self._lanes
         if belief.n_cars == 0:
             return math.inf
         mean = belief.mean()
-        keep = np.where(mean[:, 3] < 0.0, near, far)
+        keep = np.where(mean[:, 3] < 0.0, near, far) & (belief.phantoms == phantoms)
         if not keep.any():
             return math.inf
         ego_x, ego_vx = _ego_line(self.problem, belief.ego.s, belief.ego.v)
@@ -176,8 +198,20 @@ class StopLineYield(Policy):
     def observe(self, action, observation, belief) -> None:
         self.planner.observe(action, observation, belief)
 
+    def creep(self, s: float, v: float) -> float:
+        """The creeping action at arc length ``s`` (m) and speed ``v`` (m/s): brake hard if holding the speed one
+        more step would leave too little room to stop before the creep limit, else reach ``creep_speed``."""
+        strong = -ACCELERATIONS[0]
+        if s + v * self.problem.dt + v * v / (2.0 * strong) >= self._creep_limit:
+            return _hold(v)
+        return ACCELERATIONS[-1] if v + ACCELERATIONS[-1] * self.problem.dt <= self.creep_speed + 1e-9 else 0.0
+
     def action_info(self, belief) -> tuple[float, dict]:
         ego = belief.ego
+        if belief.phantoms.any() and ego.s < self._creep_limit:
+            phantom_ttc = self.min_ttc(belief, phantoms=True)
+            if phantom_ttc <= self.threshold:
+                return self.creep(ego.s, ego.v), {"phantom_ttc": phantom_ttc, "creeping": True}
         if ego.s <= self.problem.stop_line_s + 1e-9:
             ttc = self.min_ttc(belief)
             if ttc <= self.threshold:

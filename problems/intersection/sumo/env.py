@@ -18,7 +18,8 @@ Choices:
   gets a SUMO ``<flow probability="density/2">`` of cars inserted at their desired speed (``departSpeed
   desired``: a car waits at the road's end until that is safe). A lane saturates, so the realised flow falls
   below the nominal one at high densities (measured in the README, The SUMO world).
-- Observation: other cars whose *true centre* lies within ``sensor_range`` of the junction centre; their
+- Observation: other cars whose *true centre* lies within ``sensor_range`` of the junction centre and that the
+  ego's front bumper sees past the buildings of ``occlusion`` (``visibility.py``; ``none``, the default: none); their
   centres (SUMO reports front bumpers; centre = front - length/2 along the heading) and speeds get white
   Gaussian noise (``sigma_position`` per axis, ``sigma_speed``) from a Generator seeded from the episode seed;
   headings are exact. The ego's state is exact: ``s`` = SUMO's odometer + depart position, converted to the
@@ -51,9 +52,10 @@ import numpy as np
 from pomdpkit.environment import Environment
 from pomdpkit.settings import build
 
-from ..geometry import TJunctionGeometry, rectangles_overlap
+from ..geometry import TJunctionGeometry, occlusion_layout, rectangles_overlap
 from ..observation import EgoState, Observation
 from ..reward import ACCELERATIONS, Reward
+from ..visibility import cars_in_sight
 from .export import EpisodeTrace
 from .metrics import BRAKING_THRESHOLD, STOPPED_SPEED, MetricsAccumulator
 from .network import (
@@ -91,6 +93,8 @@ class SumoIntersectionConfig:
     sigma_position: float = attrs.field(default=0.1, validator=_non_negative)  # m, per axis
     sigma_speed: float = attrs.field(default=0.1, validator=_non_negative)  # m/s
     sensor_range: float = attrs.field(default=100.0, validator=_positive)  # m from the junction centre
+    # The buildings hiding the main road: a layout of geometry.OCCLUSION_LAYOUTS ("none": an open junction).
+    occlusion: str = attrs.field(default="none", converter=occlusion_layout)
     max_speed: float = attrs.field(default=13.88, validator=_positive)  # speed limit of all cars and the ego
     drivers: DriverParameters = attrs.field(factory=DriverParameters, converter=_drivers,
                                             validator=attrs.validators.instance_of(DriverParameters))
@@ -165,6 +169,7 @@ class SumoIntersectionEnv(Environment):
         self.path = config.geometry.ego_path(config.turn)
         self._seeds = np.random.default_rng(config.seed)
         self._sigma = np.array([config.sigma_position, config.sigma_position, config.sigma_speed])
+        self.buildings = config.geometry.packed_buildings(config.occlusion)
         self._first: Observation | None = None
         self._done = True
         self.trace: EpisodeTrace | None = None
@@ -364,8 +369,11 @@ class SumoIntersectionEnv(Environment):
         ego_row[2] = math.atan2(front[0] - rear[0], front[1] - rear[1])
         car_ids = [i for i in ids if i != EGO_ID]
         cars = states[~is_ego]
-        self._contact = _touches(ego_row, cars, length, self.config.geometry.car_width)
+        width = self.config.geometry.car_width
+        self._contact = _touches(ego_row, cars, length, width)
         seen = np.hypot(cars[:, 0], cars[:, 1]) <= self.config.sensor_range
+        if self.buildings[0] and seen.any():
+            seen[seen] = cars_in_sight(front, cars[seen], length / 2, width / 2, self.buildings)
         observed_ids = tuple(i for i, keep in zip(car_ids, seen, strict=True) if keep)
         true = cars[seen]
         noise = self._noise.standard_normal((len(true), 3)) * self._sigma
@@ -388,4 +396,5 @@ class SumoIntersectionEnv(Environment):
             "config": attrs.asdict(self.config, recurse=True),
             "geometry": attrs.asdict(self.config.geometry),
             "ego_path": np.round(self.path.points, 4).tolist(),
+            "buildings": [b.tolist() for b in self.config.geometry.buildings(self.config.occlusion)],
         }

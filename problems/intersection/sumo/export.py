@@ -6,6 +6,7 @@ radians clockwise from north; positions are car *centres* in the junction frame 
 
 - ``dt`` (s), ``turn``, ``seed``, ``config`` (the environment's configuration), ``geometry`` (its fields),
   ``ego_path``: (m, 2) polyline of the ego's path (its front bumper follows it);
+  ``buildings``: the (4, 2) corner lists of the buildings of the configured ``occlusion`` (none: empty);
 - ``time``: (F,) episode time of each frame;
 - ``ego``: ``{"s", "v", "a", "x", "y", "theta"}``, each (F,): arc length of the front bumper along the path,
   speed, acceleration over the last step, and the centre and heading of its footprint (the rectangle from the
