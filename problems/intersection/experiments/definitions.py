@@ -13,6 +13,9 @@ runner, ``pomdpkit.experiment.runner``), then :func:`write_report` writes ``DIR/
   right turn (as the paper) and left turn; the right turn's cells and seeds come first, so a results file of the
   right turn alone is extended by the left turn's cells.
 - ``fidelity``: the planning model's position-prediction error against SUMO by horizon (``fidelity.py``).
+- ``occlusion``: TTC, the improved planner and POMCPOW behind the ``corners`` buildings and at the open junction
+  (``none``), both turns, density 0.2, on the same traffic: a cell's ``occlusion`` sets the planning model's and
+  the SUMO world's (TTC sees only the visible cars; the planners plan with phantom cars where the view is hidden).
 
 Seeds: episode i of a cell uses ``derive_seed(seed, "turn=..,density=..", i)``: every policy and parameter value
 meets the same traffic in episode i (common random numbers), whatever the workers.
@@ -73,6 +76,8 @@ ACTION_COSTS = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0, 30.0, 40.0,
 """POMCP action costs of Fig. 6 (the paper shows 20 points without their costs; these span slow to reckless)."""
 DENSITIES = _grid(0.1, 0.9, 0.1)
 """Traffic densities of Fig. 7 (vehicles per second, both directions together)."""
+OCCLUSIONS = ("none", "corners")
+"""The building layouts of the occlusion experiment (``geometry.OCCLUSION_LAYOUTS``)."""
 
 
 @attrs.frozen
@@ -121,6 +126,12 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
     Experiment("fidelity", "Prediction error of the planning model against SUMO by horizon (paper: 2.15 m at "
                "10 steps), the ego waiting or crossing by TTC", [{"ego": "wait", "turn": "right", "density": 0.2},
                                                                  _cell("ttc", ego="ttc")], metrics=(), episodes=20),
+    Experiment("occlusion", "Buildings at the corners (occlusion=corners) against the open junction (none) on the "
+               "same traffic: TTC (sees only visible cars), pomcp-improved and pomcpow (phantom cars where hidden, "
+               "creeping to look), both turns, density 0.2",
+               [_cell(p, turn, occlusion=o) for turn in ("right", "left") for o in OCCLUSIONS
+                for p in ("ttc", "pomcp-improved", "pomcpow")],
+               metrics=("collision_rate", "success_rate", "timeout_rate", "time_to_cross", "braking_time")),
 )}
 
 
@@ -166,6 +177,8 @@ def experiment_config(experiment: Experiment, seed: int, overrides: Mapping[str,
         raise SettingsError(f"the {', '.join(g + '.*' for g in unused)} settings would change nothing: "
                             f"{experiment.name} runs the policies {', '.join(experiment.policies) or '(none)'}")
     cell_settings = {**CELL_SETTINGS, **{p: ROWS[p].per_cell for p in experiment.policies}}
+    if any("occlusion" in c for c in experiment.all_cells):
+        cell_settings.update({g: (*cell_settings[g], "occlusion") for g in ("problem", "env")})
     for group, names in cell_settings.items():
         clash = sorted(set(overrides.get(group, {})) & set(names))
         if clash:
@@ -182,17 +195,23 @@ def experiment_config(experiment: Experiment, seed: int, overrides: Mapping[str,
 
 # --- one episode (runs in a worker process) ---------------------------------------------------------------
 def make_problem(params: Mapping[str, Any], problem_overrides: Mapping[str, Any]):
-    """The planning model for a cell: its turn, Table I's reward or the cell's ``action_cost``."""
+    """The planning model for a cell: its turn (and buildings, ``occlusion``), Table I's reward or the cell's
+    ``action_cost``."""
     from ..planning.model import TJunction
 
-    config = {"turn": params["turn"], **problem_overrides}
+    config = {"turn": params["turn"], **problem_overrides, **_occlusion(params)}
     if "action_cost" in params:
         config["reward_model"] = Reward(action_costs=action_costs(params["action_cost"]))
     return build(TJunction, config, "tjunction")
 
 
 def make_env(params: Mapping[str, Any], env_overrides: Mapping[str, Any]):
-    return pomdpkit.make_env("tjunction-sumo", turn=params["turn"], density=params["density"], **env_overrides)
+    return pomdpkit.make_env("tjunction-sumo", turn=params["turn"], density=params["density"], **env_overrides,
+                             **_occlusion(params))
+
+
+def _occlusion(params: Mapping[str, Any]) -> dict:
+    return {"occlusion": params["occlusion"]} if "occlusion" in params else {}
 
 
 def sumo_episode(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -> dict:
@@ -213,7 +232,8 @@ def run_task(settings: Mapping[str, Any], task: EpisodeTask) -> dict:
     """One episode in this worker process's SUMO world, which is reused while the turn, density and settings
     stay the same (libsumo allows one simulation per process)."""
     episode = fidelity_episode if settings["experiment"] == "fidelity" else sumo_episode
-    key = (task.params["turn"], task.params["density"], repr(sorted(settings["env"].items())))
+    key = (task.params["turn"], task.params["density"], task.params.get("occlusion"),
+           repr(sorted(settings["env"].items())))
     with process_resource("sumo", key, lambda: make_env(task.params, settings["env"])) as env:
         return episode(task, env, settings)
 
@@ -237,12 +257,13 @@ def effective_settings(experiment: Experiment, overrides: Mapping[str, Mapping[s
     Configuring the rows here also makes a bad override fail at once, as a :class:`SettingsError` with its own
     message, instead of in every worker.
     """
-    per_cell = {"turn", "density", "threshold", "seed"}
+    occluded_cells = any("occlusion" in c for c in experiment.all_cells)
+    per_cell = {"turn", "density", "threshold", "seed"} | ({"occlusion"} if occluded_cells else set())
     settings: dict[str, Any] = {}
     for params in {c.get("policy"): c for c in experiment.all_cells}.values():
         try:
             problem = make_problem(params, overrides.get("problem", {}))
-            settings.setdefault("problem", _without(plain_config(problem), per_cell | {"reward_model"}))
+            settings.setdefault("problem", _problem_settings(problem, per_cell | {"reward_model"}, occluded_cells))
             settings.setdefault("env", _env_settings(make_env(params, overrides.get("env", {})).config, per_cell))
             if "policy" in params:
                 settings[params["policy"]] = _without(configured_row(params, overrides).record(problem), per_cell)
@@ -254,11 +275,27 @@ def effective_settings(experiment: Experiment, overrides: Mapping[str, Mapping[s
 
 
 def _env_settings(config: Any, per_cell: set) -> dict:
-    """The SUMO world's settings as JSON; the ``calm`` traffic (the default) is left out, as it runs exactly the
-    episodes of the results files written before traffic populations existed, which it thus still resumes."""
+    """The SUMO world's settings as JSON; the ``calm`` traffic (the default) and the open junction (``occlusion``
+    none) are left out, as they run exactly the episodes of the results files written before traffic populations
+    and buildings existed, which they thus still resume."""
     settings = _without(plain_config(config), per_cell)
     if config.traffic == CALM:
         del settings["traffic"]
+    if settings.get("occlusion") == "none":
+        del settings["occlusion"]
+    return settings
+
+
+PHANTOM_SETTINGS = ("occlusion", "phantom_speed", "phantom_position_std")
+
+
+def _problem_settings(problem: Any, per_cell: set, occluded_cells: bool) -> dict:
+    """The planning model's settings as JSON; at the open junction (``occlusion`` none, and no cell with buildings)
+    its buildings' and phantoms' settings are left out: they change nothing there, so the results files written
+    before they existed still resume."""
+    settings = _without(plain_config(problem), per_cell)
+    if problem.occlusion == "none" and not occluded_cells:
+        settings = _without(settings, set(PHANTOM_SETTINGS))
     return settings
 
 

@@ -162,5 +162,7 @@ def plot_experiment(experiment, records: Sequence[Mapping], out: Path) -> list[P
     """The experiment's figures: ``out/NAME.png`` (density: and ``out/density-left.png``); none without records."""
     if not records:
         return []
+    if experiment.name not in PLOTS:
+        return []  # the occlusion experiment: its table is the report
     figures = PLOTS[experiment.name](records, Path(out) / f"{experiment.name}.png")
     return figures if isinstance(figures, list) else [figures]

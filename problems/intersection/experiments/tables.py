@@ -227,6 +227,15 @@ def _sweep_table(records: Sequence[Mapping], keys: Sequence[str], metrics: Seque
     return comparison_table(summary, keys, metrics, published, POLICY_NAMES)
 
 
+def _occlusion_table(records: Sequence[Mapping], metrics: Sequence[str]) -> str:
+    """One row per policy and building layout, policies in the tables' order, the open junction first."""
+    summary = summarize(records, ("policy", "occlusion"), metrics)
+    order = list(POLICY_NAMES)
+    summary = dict(sorted(summary.items(), key=lambda kv: (order.index(kv[0][0]) if kv[0][0] in order
+                                                           else len(order), kv[0][1] != "none", kv[0][1])))
+    return comparison_table(summary, ("policy", "occlusion"), metrics, None, POLICY_NAMES)
+
+
 def fidelity_summary(records: Sequence[Mapping]) -> list[tuple[int, float, float, int]]:
     """(horizon in steps, horizon in s, mean position error in m, number of predictions) pooled over episodes."""
     totals: dict[int, list[float]] = {}
@@ -312,6 +321,12 @@ def report_markdown(experiment, records: Sequence[Mapping]) -> str:
                                           f"({turn} turn)", paired_note(policy) + paired))
     elif name == "fidelity":
         lines.append(_section("Prediction error of the planning model against SUMO", _fidelity_table(records)))
+    elif name == "occlusion":
+        for turn in ("right", "left"):
+            ours = [r for r in records if r["turn"] == turn]
+            if ours:
+                lines.append(_section(f"Occluded (corners) and open (none) junction, {turn} turn, density 0.2",
+                                      _occlusion_table(ours, metrics)))
     else:
         raise ValueError(f"no report for experiment {name!r}")
     config = json.dumps(first["config"], sort_keys=True, indent=1)
