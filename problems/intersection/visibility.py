@@ -36,8 +36,8 @@ def segment_blocked(ax: float, ay: float, bx: float, by: float, buildings: np.nd
             inside = nx * (ax - px) + ny * (ay - py)  # > 0: the start lies outside this edge
             rate = nx * dx + ny * dy
             if rate == 0.0:
-                if inside > 0.0:
-                    t_in, t_out = 1.0, 0.0  # parallel to the edge, outside it: misses this building
+                if inside >= 0.0:
+                    t_in, t_out = 1.0, 0.0  # parallel to the edge, outside or along it: misses this building
                     break
                 continue
             t = -inside / rate

@@ -199,12 +199,15 @@ class StopLineYield(Policy):
         self.planner.observe(action, observation, belief)
 
     def creep(self, s: float, v: float) -> float:
-        """The creeping action at arc length ``s`` (m) and speed ``v`` (m/s): brake hard if holding the speed one
-        more step would leave too little room to stop before the creep limit, else reach ``creep_speed``."""
-        strong = -ACCELERATIONS[0]
-        if s + v * self.problem.dt + v * v / (2.0 * strong) >= self._creep_limit:
+        """The creeping action at arc length ``s`` (m) and speed ``v`` (m/s): towards ``creep_speed`` (accelerate or
+        hold the speed), unless after that step a hard brake would no longer stop the ego before the creep limit:
+        then brake hard (which keeps that true, from the ego at rest on the stop line on)."""
+        dt, strong = self.problem.dt, -ACCELERATIONS[0]
+        a = ACCELERATIONS[-1] if v + ACCELERATIONS[-1] * dt <= self.creep_speed + 1e-9 else 0.0
+        v_next = v + a * dt
+        if s + (v + v_next) / 2 * dt + v_next * v_next / (2.0 * strong) > self._creep_limit:
             return _hold(v)
-        return ACCELERATIONS[-1] if v + ACCELERATIONS[-1] * self.problem.dt <= self.creep_speed + 1e-9 else 0.0
+        return a
 
     def action_info(self, belief) -> tuple[float, dict]:
         ego = belief.ego
