@@ -8,6 +8,7 @@ import pytest
 
 from pomdpkit.experiment.runner import plan_tasks
 from pomdpkit.problems.intersection.experiments import definitions
+from pomdpkit.problems.intersection.experiments.render import sight_lines
 from pomdpkit.problems.intersection.planning.model import TJunction
 from pomdpkit.problems.intersection.planning.phantoms import RESOLUTION, lane_geometry
 from pomdpkit.problems.intersection.sumo.env import SumoIntersectionEnv
@@ -58,8 +59,15 @@ def test_a_car_behind_a_building_is_unseen_from_the_stop_line_and_seen_once_the_
         if ahead >= 1.2:
             assert set(ids) == {"near", "far"}
     assert max(ahead for ahead, _ in seen) >= 1.2
-    open_seen, _ = creep_scene("none")
+    open_seen, open_env = creep_scene("none")
     assert all(set(ids) == {"near", "far"} for _, ids in open_seen)  # the open junction shows both throughout
+    # The export carries the buildings; the sight lines past their corners fall away once the ego has moved up.
+    data, open_data = env.export(), open_env.export()
+    assert [np.array(b).shape for b in data["buildings"]] == [(4, 2), (4, 2)] and open_data["buildings"] == []
+    assert len(sight_lines(data, 0)) == 2 and sight_lines(data, len(data["time"]) - 1) == []
+    (sx, sy), (ex, ey) = sight_lines(data, 0)[0]
+    assert (sx, sy) == pytest.approx((1.6, -6.4), abs=1e-3) and ex < sx  # from the front bumper, westwards
+    assert sight_lines(open_data, 0) == []
 
 
 def test_the_model_and_the_sumo_world_agree_on_what_is_hidden():

@@ -22,6 +22,7 @@ from pomdpkit.cli import Parser, UsageError, command, integer, number, parse_val
 from pomdpkit.experiment.executors import TaskError, make_executor
 from pomdpkit.experiment.results import ResultsFileError, read_records
 
+from ..geometry import OCCLUSION_LAYOUTS
 from .definitions import (
     CELL_SETTINGS,
     EPISODE_METRICS,
@@ -220,6 +221,9 @@ def episode_parser() -> argparse.ArgumentParser:
     parser.add_argument("--turn", choices=("left", "right"), default="left", help="default: left")
     parser.add_argument("--density", type=number(0, MAX_DENSITY, " vehicles per second"), default=0.2,
                         help=f"vehicles per second, both directions together, 0..{MAX_DENSITY:g} (default 0.2)")
+    parser.add_argument("--occlusion", choices=tuple(OCCLUSION_LAYOUTS), default="none",
+                        help="buildings hiding the main road, for the SUMO world and the planning model alike "
+                        "(default none: the open junction)")
     parser.add_argument("--threshold", type=number(0, unit=" s", low_open=True),
                         help="TTC threshold in s, for --policy ttc (default 4.5)")
     parser.add_argument("--action-cost", type=number(0.03, unit="", low_open=True),
@@ -245,10 +249,13 @@ def _format_step(t: int, observation: Any, action: float, reward: float, info: d
         line += f"  queries={info['queries']}"
     if "search_time" in info:
         line += f"  search={info['search_time'] * 1000:.0f} ms"
+    if info.get("creeping"):
+        line += f"  creeping (phantom TTC={info['phantom_ttc']:5.2f} s)"
     return line
 
 
-OPTIONS_OF_CELL_SETTINGS = {"turn": "--turn", "density": "--density", "threshold": "--threshold"}
+OPTIONS_OF_CELL_SETTINGS = {"turn": "--turn", "density": "--density", "threshold": "--threshold",
+                            "occlusion": "--occlusion"}
 
 
 def _episode_settings(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
@@ -259,7 +266,9 @@ def _episode_settings(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     if unused:
         raise UsageError(f"the {', '.join(g + '.*' for g in unused)} settings would change nothing for the "
                          f"{args.policy} policy")
-    for group, names in {**CELL_SETTINGS, args.policy: ROWS[args.policy].per_cell}.items():
+    cell_settings = {**CELL_SETTINGS, args.policy: ROWS[args.policy].per_cell}
+    cell_settings.update({g: (*cell_settings[g], "occlusion") for g in ("problem", "env")})
+    for group, names in cell_settings.items():
         for name in names:
             if name in settings[group]:
                 option = OPTIONS_OF_CELL_SETTINGS[name]
@@ -288,7 +297,8 @@ def episode_command(argv: list[str]) -> int:
     Every bad input is one line ``error: ...`` and exit status 2, before the episode runs."""
     args = episode_parser().parse_args(argv)
     settings = _episode_settings(args)
-    params: dict[str, Any] = {"policy": args.policy, "turn": args.turn, "density": args.density}
+    params: dict[str, Any] = {"policy": args.policy, "turn": args.turn, "density": args.density,
+                              "occlusion": args.occlusion}
     if args.policy == "ttc":
         params["threshold"] = 4.5 if args.threshold is None else args.threshold
     if args.action_cost is not None:
@@ -308,7 +318,8 @@ def episode_command(argv: list[str]) -> int:
     with env:
         history = pomdpkit.simulate(env, policy, updater=problem.default_updater(),
                                     max_steps=env.max_steps + 1, seed=args.seed)
-        print(f"{args.policy} policy, {args.turn} turn, density {args.density}, seed {args.seed}")
+        print(f"{args.policy} policy, {args.turn} turn, density {args.density}, occlusion {args.occlusion}, "
+              f"seed {args.seed}")
         for t, (obs, a, r, info) in enumerate(zip(history.observations, history.actions, history.rewards,
                                                   history.action_infos, strict=True), start=1):
             print(_format_step(t, obs, a, r, info))

@@ -1,8 +1,10 @@
 """Render an exported episode (``sumo/export.py`` format) as an animated GIF (a PNG strip if no GIF writer).
 
-Each frame shows the roads and the ego's path, the other cars (true footprints, grey), the ego (red), the
-belief (one cross per tracked car at its IMM mean position, labelled with the CA mode probability) and the
-action about to be taken. Frames advance at the decision period, so the GIF plays in real time.
+Each frame shows the roads and the ego's path, the buildings (dark grey) and the sight lines past their corners
+from the ego's sensor (dashed: beyond them the road is hidden), the other cars (true footprints, grey), the ego
+(red), the belief (one cross per tracked car at its IMM mean position, labelled with the CA mode probability; a
+phantom, a car the ego cannot see yet, as an orange square) and the action about to be taken. Frames advance at
+the decision period, so the GIF plays in real time.
 """
 
 from __future__ import annotations
@@ -24,15 +26,32 @@ STRIP_FRAMES = 8
 def belief_frames(beliefs: Sequence[Any]) -> list[dict]:
     """Per frame ``{car id: {"mean": [x, vx, ax, y, vy, ay], "modes": [p_CV, p_CA], "cov": [xx, xy, xy, yy]}}``
     from the T-junction beliefs of a History (the export's optional ``beliefs``): the moment-matched mean (m,
-    m/s, m/s^2), the mode probabilities and the (2, 2) covariance of the position (x, y) in m^2, row by row."""
+    m/s, m/s^2), the mode probabilities and the (2, 2) covariance of the position (x, y) in m^2, row by row; a
+    phantom's entry also has ``"phantom": True``."""
     frames = []
     for belief in beliefs:
         means, covariances = belief.tracks.combined()
         modes = belief.mode_probabilities
         position = covariances[:, [0, 3]][:, :, [0, 3]]
-        frames.append({str(i): {"mean": means[k], "modes": modes[k], "cov": position[k]}
-                       for k, i in enumerate(belief.ids)})
+        phantoms = belief.phantoms
+        frames.append({str(i): {"mean": means[k], "modes": modes[k], "cov": position[k],
+                                **({"phantom": True} if phantoms[k] else {})} for k, i in enumerate(belief.ids)})
     return frames
+
+
+def sight_lines(data: Mapping[str, Any], frame: int) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """The sight lines of ``frame``: from the ego's sensor (its front bumper) past each building's corner nearest
+    the junction, to the top of the view; none for a building whose corner the sensor is already beyond."""
+    ego, half = data["ego"], data["geometry"]["car_length"] / 2
+    theta = ego["theta"][frame]
+    sx, sy = ego["x"][frame] + half * np.sin(theta), ego["y"][frame] + half * np.cos(theta)
+    lines = []
+    for building in data.get("buildings", []):
+        cx, cy = min(building, key=lambda p: np.hypot(*p))
+        if cy > sy:
+            t = (VIEW[3] - sy) / (cy - sy)
+            lines.append(((sx, sy), (sx + t * (cx - sx), VIEW[3])))
+    return lines
 
 
 def _draw_roads(ax, data: Mapping[str, Any]) -> None:
@@ -46,6 +65,8 @@ def _draw_roads(ax, data: Mapping[str, Any]) -> None:
     ax.plot([-lane, lane], [-half, -half], color="white", linewidth=2, zorder=1)  # the stop line
     path = np.asarray(data["ego_path"])
     ax.plot(path[:, 0], path[:, 1], color="tab:red", linestyle=":", linewidth=1, zorder=1)
+    for building in data.get("buildings", []):
+        ax.add_patch(pyplot().Polygon(np.asarray(building), color="0.3", zorder=1))
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
@@ -75,12 +96,17 @@ def draw_frame(ax, data: Mapping[str, Any], frame: int) -> list:
     ego = data["ego"]
     artists.append(ax.add_patch(plt.Polygon(footprint(ego["x"][frame], ego["y"][frame], ego["theta"][frame],
                                                       *size), color="tab:red", zorder=3)))
+    for (sx, sy), (ex, ey) in sight_lines(data, frame):
+        artists.append(ax.plot([sx, ex], [sy, ey], color="tab:orange", linestyle="--", linewidth=1, zorder=2)[0])
     beliefs = data.get("beliefs")
     if beliefs:
         for track in beliefs[frame].values():
             if "mean" not in track:
                 continue
             mx, my = track["mean"][0], track["mean"][3]
+            if track.get("phantom"):
+                artists.append(ax.plot(mx, my, "s", color="tab:orange", fillstyle="none", markersize=7, zorder=4)[0])
+                continue
             artists.append(ax.plot(mx, my, "x", color="tab:blue", markersize=6, zorder=4)[0])
             if "modes" in track and VIEW[0] < mx < VIEW[1]:
                 artists.append(ax.text(mx, my + 2.0, f"CA {track['modes'][-1]:.2f}", fontsize=6, ha="center",

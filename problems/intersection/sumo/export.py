@@ -18,7 +18,7 @@ radians clockwise from north; positions are car *centres* in the junction frame 
 - ``observations``: (F,) lists of ``[z_x, z_y, theta, z_v]`` rows aligned with ``observed`` (noisy);
 - ``beliefs`` (only when given): (F,) of ``{id: {"mean": [...], "modes": [...], "cov": [...]}}``, e.g. the IMM
   mean ``[x, vx, ax, y, vy, ay]``, the mode probabilities and the (2, 2) position covariance ``[xx, xy, yx, yy]``
-  (m^2) of each track (any key may be missing);
+  (m^2) of each track (any key may be missing), and ``"phantom": true`` for a car the ego cannot see yet;
 - ``decisions`` (only when given): (F-1,) of ``{"action": [...], "n": [...], "q": [...]}`` or null: the planner's
   root statistics before each action (the actions it tried, their visit counts and value estimates), null for a
   step whose policy reported none;
@@ -138,11 +138,12 @@ def _beliefs(beliefs: Sequence[Mapping[str, Mapping[str, Any]]], n_frames: int) 
     for frame in beliefs:
         tracks = {}
         for car_id, track in frame.items():
-            unknown = set(track) - {"mean", "modes", "cov"}
+            unknown = set(track) - {"mean", "modes", "cov", "phantom"}
             if unknown:
                 raise ValueError(f"belief of car {car_id!r} has unknown keys {sorted(unknown)}; use 'mean', 'modes', "
-                                 "'cov'")
-            tracks[str(car_id)] = {k: _rounded(np.asarray(v, dtype=float).reshape(-1)) for k, v in track.items()}
+                                 "'cov', 'phantom'")
+            tracks[str(car_id)] = {k: bool(v) if k == "phantom" else _rounded(np.asarray(v, dtype=float).reshape(-1))
+                                   for k, v in track.items()}
         out.append(tracks)
     return out
 

@@ -39,6 +39,20 @@ function roads() {
   ctx.strokeStyle = "#d62728"; ctx.lineWidth = 1.2; ctx.setLineDash([2, 4]); ctx.beginPath();
   D.ego_path.forEach(([x, y], i) => (i ? ctx.lineTo(px(x), py(y)) : ctx.moveTo(px(x), py(y))));
   ctx.stroke(); ctx.setLineDash([]);
+  for (const b of D.buildings || []) polygon(b, "#4d4d4d");
+}
+
+function sightLines(f) {  // from the sensor (front bumper) past each building's corner nearest the junction
+  const hl = G.car_length / 2, th = D.ego.theta[f];
+  const sx = D.ego.x[f] + hl * Math.sin(th), sy = D.ego.y[f] + hl * Math.cos(th);
+  ctx.strokeStyle = "#ff8c00"; ctx.lineWidth = 1; ctx.setLineDash([6, 4]); ctx.beginPath();
+  for (const b of D.buildings || []) {
+    const [cx, cy] = b.reduce((m, p) => (Math.hypot(p[0], p[1]) < Math.hypot(m[0], m[1]) ? p : m));
+    if (cy <= sy) continue;
+    const t = (VIEW.y1 - sy) / (cy - sy);
+    ctx.moveTo(px(sx), py(sy)); ctx.lineTo(px(sx + t * (cx - sx)), py(VIEW.y1));
+  }
+  ctx.stroke(); ctx.setLineDash([]);
 }
 
 function carsAt(f) {
@@ -65,6 +79,7 @@ function draw() {
   for (const c of carsAt(frame)) polygon(footprint(c.x, c.y, c.theta), "#727272");
   const e = D.ego;
   polygon(footprint(e.x[frame], e.y[frame], e.theta[frame]), "#d62728");
+  sightLines(frame);
   if (document.getElementById("show-observations").checked) {
     ctx.fillStyle = "#ff8c00";
     for (const row of D.observations[frame] || []) { ctx.beginPath(); ctx.arc(px(row[0]), py(row[1]), 2.5, 0, 2 * Math.PI); ctx.fill(); }
@@ -75,6 +90,10 @@ function draw() {
     for (const t of Object.values(beliefs)) {
       if (!t.mean) continue;
       const mx = t.mean[0], my = t.mean[3];
+      if (t.phantom) {  // a car the ego cannot see yet, at the edge of its view
+        ctx.strokeStyle = "#ff8c00"; ctx.lineWidth = 1.5; ctx.strokeRect(px(mx) - 5, py(my) - 5, 10, 10);
+        ctx.fillStyle = "#ff8c00"; ctx.fillText("phantom", px(mx), py(my) - 10); continue;
+      }
       if (t.cov) ellipse(mx, my, t.cov);
       ctx.strokeStyle = "#2458c6"; ctx.lineWidth = 1.5; ctx.beginPath();
       ctx.moveTo(px(mx) - 4, py(my) - 4); ctx.lineTo(px(mx) + 4, py(my) + 4);
