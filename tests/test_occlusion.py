@@ -15,7 +15,7 @@ from pomdpkit.problems.intersection.planning.model import TJunction
 from pomdpkit.problems.intersection.planning.phantoms import RESOLUTION, hidden_edge, lane_geometry
 from pomdpkit.problems.intersection.planning.state import HEADER, TJunctionState
 from pomdpkit.problems.intersection.policies.baselines import StopLineYield, TTCPolicy, creep_limit
-from pomdpkit.problems.intersection.visibility import car_in_sight, segment_blocked
+from pomdpkit.problems.intersection.visibility import SIGHT_BUILDINGS, car_in_sight, segment_blocked
 
 G = TJunctionGeometry()
 LANES = ("eastbound", "westbound")
@@ -25,7 +25,8 @@ def lane_car_hidden(problem, s, lane, d):
     """Whether a car on ``lane``'s centre line, ``d`` m upstream of the junction centre, is hidden from the ego."""
     sx, sy, _ = problem.path.pose(s)
     y, direction = lane_geometry(problem, lane)
-    return not car_in_sight(float(sx), float(sy), -direction * d, y, direction, 0.0, 2.5, 0.9, problem.sight, 3)
+    return not car_in_sight(float(sx), float(sy), -direction * d, y, direction, 0.0, 2.5, 0.9, problem.sight,
+                            SIGHT_BUILDINGS)
 
 
 def test_layouts_and_their_buildings():

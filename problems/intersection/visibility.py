@@ -69,9 +69,10 @@ def car_in_sight(sx: float, sy: float, x: float, y: float, sin_t: float, cos_t: 
 
 
 MAX_BUILDINGS = 4
-SIGHT_SIZE = 4 + 8 * MAX_BUILDINGS
+SIGHT_BUILDINGS = 3
+SIGHT_SIZE = SIGHT_BUILDINGS + 1 + 8 * MAX_BUILDINGS
 """The planning model's sight block (:func:`sight_block`): the sensor range squared (m^2), a car's half length and
-half width (m), then the buildings as above, room for ``MAX_BUILDINGS``."""
+half width (m), then from ``SIGHT_BUILDINGS`` on the buildings as above, room for ``MAX_BUILDINGS``."""
 
 
 def sight_block(buildings: np.ndarray, sensor_range: float, half_length: float, half_width: float) -> np.ndarray:
@@ -81,7 +82,7 @@ def sight_block(buildings: np.ndarray, sensor_range: float, half_length: float, 
         raise ValueError(f"{int(buildings[0])} buildings, but the planning model holds at most {MAX_BUILDINGS}")
     block = np.zeros(SIGHT_SIZE)
     block[:3] = sensor_range * sensor_range, half_length, half_width
-    block[3:3 + buildings.size] = buildings
+    block[SIGHT_BUILDINGS:SIGHT_BUILDINGS + buildings.size] = buildings
     return block
 
 
@@ -91,11 +92,12 @@ def car_seen(sx: float, sy: float, x: float, vx: float, y: float, vy: float, sig
     sight past the buildings; ``sight[offset:]`` holds a :func:`sight_block`."""
     if x * x + y * y > sight[offset]:
         return False
-    if sight[offset + 3] == 0.0:
+    if sight[offset + SIGHT_BUILDINGS] == 0.0:
         return True
     speed = math.sqrt(vx * vx + vy * vy)
     sin_t, cos_t = (vx / speed, vy / speed) if speed > 0.0 else (0.0, 1.0)
-    return car_in_sight(sx, sy, x, y, sin_t, cos_t, sight[offset + 1], sight[offset + 2], sight, offset + 3)
+    return car_in_sight(sx, sy, x, y, sin_t, cos_t, sight[offset + 1], sight[offset + 2], sight,
+                        offset + SIGHT_BUILDINGS)
 
 
 def cars_in_sight(sensor: tuple[float, float], cars: np.ndarray, half_length: float, half_width: float,

@@ -39,7 +39,7 @@ from scipy.special import ndtr
 from pomdpkit.compiled_random import new_stream, standard_normal, uniform
 
 from ..reward import ACCELERATIONS
-from ..visibility import SIGHT_SIZE, car_seen
+from ..visibility import SIGHT_BUILDINGS, SIGHT_SIZE, car_seen
 from .sampling import sample_state, sample_state_into, sample_states  # noqa: F401 (the belief's, re-exported)
 from .state import (
     CAR_FIELDS,
@@ -240,7 +240,7 @@ def transition_into(state, action_index, noise, model, nxt):
 @njit(cache=True, inline="always")
 def sensor(state, model):
     """The ego's sensor (x, y): its front bumper on the path; (0, 0), unused, without buildings."""
-    return path_frame(model, state[EGO_S])[:2] if model[SIGHT + 3] != 0.0 else (0.0, 0.0)
+    return path_frame(model, state[EGO_S])[:2] if model[SIGHT + SIGHT_BUILDINGS] else (0.0, 0.0)
 
 
 @njit(cache=True)

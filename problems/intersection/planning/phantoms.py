@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from ..visibility import car_in_sight
+from ..visibility import SIGHT_BUILDINGS, car_in_sight
 
 PHANTOM = "phantom"
 LANES = ("eastbound", "westbound")
@@ -45,7 +45,7 @@ def hidden_edge(problem, s: float, lane: str) -> float | None:
     it sees the whole lane to the range. Visibility along a lane past convex corner buildings changes once (seen
     near, hidden beyond): a scan by ``STEP`` then bisection to ``RESOLUTION``."""
     sight = problem.sight
-    if not sight[3]:
+    if not sight[SIGHT_BUILDINGS]:
         return None
     sx, sy, _ = problem.path.pose(s)
     sx, sy = float(sx), float(sy)
@@ -54,7 +54,7 @@ def hidden_edge(problem, s: float, lane: str) -> float | None:
     sin_t = direction  # heading +-pi/2: (sin, cos) = (+-1, 0)
 
     def hidden(d: float) -> bool:
-        return not car_in_sight(sx, sy, -direction * d, y, sin_t, 0.0, half_length, half_width, sight, 3)
+        return not car_in_sight(sx, sy, -direction * d, y, sin_t, 0.0, half_length, half_width, sight, SIGHT_BUILDINGS)
 
     far = math.sqrt(max(float(sight[0]) - y * y, 0.0))
     near = 0.0

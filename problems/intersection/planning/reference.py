@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from ..geometry import rectangles_overlap
-from ..visibility import car_seen
+from ..visibility import SIGHT_BUILDINGS, car_seen
 from .state import (
     CAR_FIELDS,
     COLLIDED,
@@ -87,7 +87,7 @@ def measure(cars: np.ndarray, sensor, normals: np.ndarray) -> tuple[np.ndarray, 
 def seen(problem, s: float, cars: np.ndarray, in_range: np.ndarray) -> np.ndarray:
     """Which of the ``cars`` (n, 6) in sensor range (``in_range``, (n,)) the ego, its front bumper at arc length
     ``s``, sees past the buildings (``problem.sight``, ``visibility.car_seen``), (n,)."""
-    if not problem.sight[3]:
+    if not problem.sight[SIGHT_BUILDINGS]:
         return in_range
     sx, sy, _ = problem.path.pose(s)
     return in_range & np.array([car_seen(float(sx), float(sy), *map(float, c[[0, 1, 3, 4]]), problem.sight, 0)
