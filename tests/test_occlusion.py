@@ -65,8 +65,8 @@ def test_the_view_opens_as_the_ego_moves_up_and_is_whole_before_the_creep_limit(
         seen = [math.inf if e[lane] is None else e[lane] for e in edges]
         assert seen == sorted(seen)
     if layout == "corners":  # the numbers in geometry.OCCLUSION_LAYOUTS' docstring
-        assert hidden_edge(problem, stop, "eastbound") == pytest.approx(18.1, abs=0.1)
-        assert hidden_edge(problem, stop, "westbound") == pytest.approx(30.9, abs=0.1)
+        assert hidden_edge(problem, stop, "eastbound") == pytest.approx(18.0, abs=0.05)
+        assert hidden_edge(problem, stop, "westbound") == pytest.approx(30.8, abs=0.05)
 
 
 @settings(max_examples=150, deadline=None)

@@ -65,8 +65,9 @@ def _arc(center, radius, start_angle, end_angle, n):
 
 OCCLUSION_LAYOUTS: dict[str, float | None] = {"none": None, "corners": 2.0, "tight": 1.0}
 """The named building layouts: the setback (m) of both corner buildings from the road's edges (the minor road's
-and the near lane's), None for no buildings (the open junction). From the stop line the ego sees about 15 m of the
-near lane past ``corners`` and 9 m past ``tight``; its front 1.2 m and 0.3 m past the stop line sees all."""
+and the near lane's), None for no buildings (the open junction). From the stop line the ego sees 18.0 m up the near lane
+and 30.8 m up the far one past ``corners`` (7.6 and 14.6 m past ``tight``), both to the sensor range from 1.0 m
+past the line (2.2 m)."""
 
 BUILDING_DEPTH = 60.0
 """How far (m) each corner building extends away from the roads: beyond any sight line the sensor range allows."""
