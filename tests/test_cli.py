@@ -173,7 +173,7 @@ BAD_INPUT = [  # (argv, setup, a part of the message that names the problem and 
     (EXP, lambda tmp: results_file_with(tmp, episode_seven), "tables.jsonl, line 1: episode must be an integer >= 0, "
                                                              "got 'seven'; restore or delete that line"),
     ([*EXP, "--report-only"], lambda tmp: results_file_with(tmp, episode_seven), "line 1: episode must be an integer"),
-    (EXP, lambda tmp: results_file_with(tmp, tampered_duplicate), "line 11: episode 0 of policy=pomcp,turn=right,"
+    (EXP, lambda tmp: results_file_with(tmp, tampered_duplicate), "line 13: episode 0 of policy=pomcp,turn=right,"
                                                                   "density=0.2 again, with values different from line "
                                                                   "1 (time_to_cross); keep the right one"),
     ([*TJ, "--density", "-1"], None, "argument --density: must be a number in [0, 2] vehicles per second, got '-1'"),

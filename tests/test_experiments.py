@@ -48,7 +48,7 @@ def drawn_episode(settings, task):
             "discounted_return": float(rng.normal())}
 
 
-POLICY_OFFSETS = {"pomcp": 0.5, "pomcp-improved": -1.0, "pomcpow": -1.2, "ttc": 0.0, "random": 30.0}
+POLICY_OFFSETS = {"pomcp": 0.5, "pomcp-improved": -1.0, "pomcpow": -1.2, "courteous": -2.0, "ttc": 0.0, "random": 30.0}
 
 
 def drawn_policy_episode(settings, task):
@@ -82,10 +82,11 @@ def test_the_experiments_cover_the_papers_grids():
     tables = EXPERIMENTS["tables"]
     assert [(c["turn"], c["policy"]) for c in tables.cells] == [
         (turn, policy) for turn in ("right", "left")
-        for policy in ("pomcp", "pomcp-improved", "pomcpow", "ttc", "random")]
-    assert [c["policy"] for c in EXPERIMENTS["density"].cells[:4]] == ["pomcp", "pomcp-improved", "pomcpow", "ttc"]
-    assert len(EXPERIMENTS["density"].cells) == 72
-    assert [c["turn"] for c in EXPERIMENTS["density"].cells[::36]] == ["right", "left"]
+        for policy in ("pomcp", "pomcp-improved", "pomcpow", "courteous", "ttc", "random")]
+    assert [c["policy"] for c in EXPERIMENTS["density"].cells[:5]] == ["pomcp", "pomcp-improved", "pomcpow",
+                                                                        "courteous", "ttc"]
+    assert len(EXPERIMENTS["density"].cells) == 90
+    assert [c["turn"] for c in EXPERIMENTS["density"].cells[::45]] == ["right", "left"]
     thresholds = [c["threshold"] for c in EXPERIMENTS["threshold"].cells]
     assert thresholds[0] == 0.1 and thresholds[-1] == 5.0 and len(thresholds) == 50
     assert {c["density"] for c in EXPERIMENTS["density"].cells} == {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9}
@@ -112,7 +113,7 @@ def test_every_policy_meets_the_same_traffic_in_an_episode(tmp_path):
     for r in records:
         seeds.setdefault((r["turn"], r["episode"]), set()).add(r["seed"])
     assert all(len(s) == 1 for s in seeds.values()) and len(seeds) == 6
-    assert {r["policy"] for r in records} == {"pomcp", "pomcp-improved", "pomcpow", "ttc", "random"}
+    assert {r["policy"] for r in records} == {"pomcp", "pomcp-improved", "pomcpow", "courteous", "ttc", "random"}
 
 
 def test_tables_report_prints_ours_with_intervals_beside_the_papers(tmp_path):
@@ -133,7 +134,7 @@ def test_tables_report_prints_ours_with_intervals_beside_the_papers(tmp_path):
 @pytest.mark.parametrize("name", ["threshold", "tradeoff", "density"])
 def test_sweep_reports_and_figures_are_written(tmp_path, name):
     experiment = EXPERIMENTS[name]
-    cells = experiment.cells[::10] if name != "density" else experiment.cells[:8]  # densities 0.1, 0.2
+    cells = experiment.cells[::10] if name != "density" else experiment.cells[:10]  # densities 0.1, 0.2
     small = attrs.evolve(experiment, cells=cells)
     records = run_experiment(small, 3, tmp_path, SerialExecutor(), episode=drawn_episode, progress=False)
     paths = write_report(small, records, tmp_path)
@@ -166,14 +167,17 @@ def test_tables_report_compares_the_improved_planner_on_the_same_traffic(tmp_pat
     for table, turn in (("II", "right"), ("III", "left")):
         assert f"## Table {table}, POMCP-DPW improved on the same traffic ({turn} turn)" in text
         assert f"## Table {table}, POMCPOW on the same traffic ({turn} turn)" in text
+        assert f"## Table {table}, POMCP-DPW courteous on the same traffic ({turn} turn)" in text
     improved_row = next(line for line in lines if line.startswith("| POMCP-DPW improved | 5 |"))
     assert improved_row.endswith(" |  |") and improved_row.count("|  |") == 5  # no published numbers
     assert next(line for line in lines if line.startswith("| POMCP-DPW | 5 |")).endswith("| 100 |")
     left = {p: sorted((r for r in records if r["turn"] == "left" and r["policy"] == p), key=lambda r: r["episode"])
             for p in POLICY_OFFSETS}
-    sections = text.split("(left turn)")  # after the improved planner's header, then after POMCPOW's
+    sections = text.split("(left turn)")  # after the improved planner's header, then POMCPOW's, the courteous one's
     cases = (("pomcp-improved", sections[1], (("ttc", "TTC", -1.0), ("pomcp", "POMCP-DPW", -1.5))),
-             ("pomcpow", sections[2], (("pomcp-improved", "POMCP-DPW improved", -0.2), ("pomcp", "POMCP-DPW", -1.7))))
+             ("pomcpow", sections[2], (("pomcp-improved", "POMCP-DPW improved", -0.2), ("pomcp", "POMCP-DPW", -1.7))),
+             ("courteous", sections[3], (("ttc", "TTC", -2.0), ("pomcp-improved", "POMCP-DPW improved", -1.0),
+                                         ("pomcp", "POMCP-DPW", -2.5))))
     for policy, section, against in cases:
         for baseline, name, offset in against:
             differences = [a["time_to_cross"] - b["time_to_cross"] for a, b in zip(left[policy], left[baseline],
@@ -188,7 +192,7 @@ def test_tables_report_compares_the_improved_planner_on_the_same_traffic(tmp_pat
 
 
 def test_density_report_compares_the_improved_planner_at_each_density(tmp_path):
-    small = attrs.evolve(EXPERIMENTS["density"], cells=EXPERIMENTS["density"].cells[:8])  # densities 0.1, 0.2
+    small = attrs.evolve(EXPERIMENTS["density"], cells=EXPERIMENTS["density"].cells[:10])  # densities 0.1, 0.2
     records = run_experiment(small, 3, tmp_path, SerialExecutor(), episode=drawn_policy_episode, progress=False)
     text = write_report(small, records, tmp_path)[0].read_text()
     lines = text.splitlines()
@@ -209,7 +213,7 @@ def test_density_on_both_turns_keeps_the_right_turns_results_file_and_reports_th
     run_experiment(small, 2, tmp_path, SerialExecutor(), episode=drawn_policy_episode, progress=False)
     left = select_cells(density, {"turn": "left", "density": 0.1})
     records = run_experiment(left, 2, tmp_path, SerialExecutor(), episode=drawn_policy_episode, progress=False)
-    assert len(records) == 14  # the right turn's 6 resumed, the left turn's 8 (four policies) added
+    assert len(records) == 16  # the right turn's 6 resumed, the left turn's 10 (five policies) added
     paths = write_report(density, records, tmp_path)
     text = paths[0].read_text()
     assert "## Fig. 7: by traffic density (vehicles/s), right turn" in text
@@ -230,7 +234,7 @@ def test_comparison_table_leaves_blank_where_the_paper_has_no_value():
 def test_resume_and_refusal_through_the_experiment_runner(tmp_path):
     first, _ = run_small(tmp_path, "tables", episodes=2)
     again, notes = run_small(tmp_path, "tables", episodes=3)
-    assert len(again) == 30 and again[:20] == first and "resuming from 20" in notes[0]
+    assert len(again) == 36 and again[:24] == first and "resuming from 24" in notes[0]
     with pytest.raises(ResultsFileError, match="planner.tree_queries: file has '<missing>', this run has 500"):
         run_small(tmp_path, "tables", overrides={"planner": {"tree_queries": 500}})
 
@@ -243,17 +247,17 @@ def rewrite_line(path, number, change):
 
 
 @pytest.mark.parametrize(("change", "message"), [
-    (lambda r: {**r, "episode": 7}, "line 4: episode 7 of policy=ttc,turn=right,density=0.2,threshold=4.5 has seed "),
+    (lambda r: {**r, "episode": 7}, "line 5: episode 7 of policy=ttc,turn=right,density=0.2,threshold=4.5 has seed "),
     (lambda r: {**r, "seed": r["seed"] + 1}, "but tables gives it seed"),
     (lambda r: {**r, "cell": "policy=ttc,turn=up,density=0.2,threshold=4.5"},
-     "line 4: cell 'policy=ttc,turn=up,density=0.2,threshold=4.5' is not one of the 10 cells of tables"),
-    (lambda r: {**r, "threshold": 3.0}, "line 4: its threshold=3.0 contradict its cell"),
+     "line 5: cell 'policy=ttc,turn=up,density=0.2,threshold=4.5' is not one of the 12 cells of tables"),
+    (lambda r: {**r, "threshold": 3.0}, "line 5: its threshold=3.0 contradict its cell"),
 ])
 def test_a_record_outside_the_experiment_is_refused_with_its_line(tmp_path, change, message):
     run_small(tmp_path, "tables", episodes=1)
     path = tmp_path / "tables.jsonl"
-    assert json.loads(path.read_text().splitlines()[3])["policy"] == "ttc"
-    tampered = rewrite_line(path, 4, change)
+    assert json.loads(path.read_text().splitlines()[4])["policy"] == "ttc"
+    tampered = rewrite_line(path, 5, change)
     with pytest.raises(ResultsFileError, match=re.escape(message)):
         run_small(tmp_path, "tables", episodes=1)
     with pytest.raises(ResultsFileError, match=re.escape(message)):
@@ -283,7 +287,7 @@ def test_a_selection_adds_its_cells_to_the_whole_experiments_file(tmp_path):
     notes = []
     whole = run_experiment(EXPERIMENTS["tables"], 2, tmp_path, SerialExecutor(), episode=drawn_episode,
                            progress=False, notify=notes.append)
-    assert {r["policy"] for r in first} == {"pomcp-improved"} and len(whole) == 20 and whole[:4] == first
+    assert {r["policy"] for r in first} == {"pomcp-improved"} and len(whole) == 24 and whole[:4] == first
     assert "resuming from 4" in notes[0]
 
 
@@ -294,7 +298,7 @@ def test_cli_refuses_a_mismatched_configuration_with_exit_code_2(tmp_path, capsy
     assert code == 2
     err = capsys.readouterr().err
     assert "seed: file has 1, this run has 7" in err and "another --out directory" in err
-    assert len(read_records(tmp_path / "tables.jsonl")) == 10
+    assert len(read_records(tmp_path / "tables.jsonl")) == 12
 
 
 def test_cli_report_only_rewrites_the_report_from_the_file(tmp_path, capsys):
@@ -307,9 +311,9 @@ def test_cli_report_only_rewrites_the_report_from_the_file(tmp_path, capsys):
 def test_settings_and_filters_parse_python_literals():
     assert parse_settings(["planner.tree_queries=500", "env.turn=left", "pomcp-improved.rollout.lookahead=40"]) == {
         "planner": {"tree_queries": 500}, "pomcp": {}, "pomcp-improved": {"rollout": {"lookahead": 40}}, "pomcpow": {},
-        "ttc": {}, "random": {}, "problem": {}, "env": {"turn": "left"}}
+        "courteous": {}, "ttc": {}, "random": {}, "problem": {}, "env": {"turn": "left"}}
     assert parse_only(["threshold=4.5", "policy=ttc"]) == {"threshold": 4.5, "policy": "ttc"}
-    with pytest.raises(UsageError, match="GROUP one of planner, pomcp, pomcp-improved, pomcpow, ttc, random, problem"):
+    with pytest.raises(UsageError, match="GROUP one of planner, pomcp, pomcp-improved, pomcpow, courteous, ttc"):
         parse_settings(["tree_queries=5"])
     assert json.loads(json.dumps(experiment_config(EXPERIMENTS["density"], 3, {"env": {"timeout": 30}})))[
         "env"] == {"timeout": 30}
@@ -340,8 +344,9 @@ def test_one_episode_command_refuses_settings_of_another_policy(capsys):
 
 def test_cli_help_names_the_policies_and_the_scoped_settings():
     text = " ".join(experiment_parser().format_help().split())
-    assert ("GROUP planner (every planner row: pomcp, pomcp-improved, pomcpow), a policy's name (that row only, over "
-            "planner.*)") in text
+    assert ("GROUP planner (every planner row: pomcp, pomcp-improved, pomcpow, courteous), a policy's name (that row "
+            "only, over planner.*)") in text
+    assert "courteous for dense traffic (courteous_planner)" in text
     assert "pomcp-improved the planner beyond the paper (improved_planner" in text
     assert "pomcpow POMCPOW with the improved planner's configuration (pomcpow_planner: 2000 queries" in text
     assert "--only policy=pomcp-improved --only turn=left" in text

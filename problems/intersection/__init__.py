@@ -21,7 +21,13 @@ from .planning.model import TJunction
 from .planning.scene import InitialScene
 from .planning.state import TJunctionState
 from .policies.baselines import IDMParameters, RandomTJunctionPolicy, TTCPolicy
-from .policies.presets import PLANNER_PRESETS, improved_planner, paper_planner, pomcpow_planner
+from .policies.presets import (
+    PLANNER_PRESETS,
+    courteous_planner,
+    improved_planner,
+    paper_planner,
+    pomcpow_planner,
+)
 from .policies.rollouts import (
     RandomRolloutPolicy,
     TTCRolloutEstimator,
@@ -35,6 +41,7 @@ __all__ = [
     "TJunction", "InitialScene", "TJunctionState", "MotionModel", "SensorModel",
     "TJunctionBelief", "TJunctionUpdater",
     "TTCPolicy", "TTCRolloutPolicy", "TTCRolloutEstimator", "IDMParameters", "RandomRolloutPolicy",
-    "RandomTJunctionPolicy", "paper_planner", "improved_planner", "pomcpow_planner", "YieldingParameters",
+    "RandomTJunctionPolicy", "paper_planner", "improved_planner", "pomcpow_planner", "courteous_planner",
+    "YieldingParameters",
     "YieldingRolloutPolicy", "YieldingRolloutEstimator", "PLANNER_PRESETS",
 ]

@@ -39,13 +39,14 @@ from .definitions import write_report as write_experiment_report
 from .rows import PLANNER_ROWS, POLICIES, ROWS, SETTINGS_GROUPS
 
 SETTINGS_HELP = ("override a setting, GROUP.KEY=VALUE with GROUP planner (every planner row: pomcp, "
-                 "pomcp-improved, pomcpow), a policy's name (that row only, over planner.*), problem (the planning "
-                 "model) or env (the SUMO world). A planner KEY is a parameter of its solver (POMCP-DPW or "
-                 "POMCPOW), stop_line_threshold (None: no stop-line rule) or rollout.NAME, a parameter of the row's "
-                 "rollout (pomcp: threshold, max_acceleration, desired_speed, delta; pomcp-improved and pomcpow: "
-                 "the YieldingParameters fields and rollout_steps); a ttc KEY consecutive_checks or idm.NAME. A bad "
-                 "KEY is refused naming the valid ones. E.g. --set planner.tree_queries=500 --set "
-                 "pomcp-improved.rollout.lookahead=40 --set env.timeout=30")
+                 "pomcp-improved, pomcpow, courteous), a policy's name (that row only, over planner.*), problem "
+                 "(the planning model) or env (the SUMO world). A planner KEY is a parameter of its solver "
+                 "(POMCP-DPW or POMCPOW), stop_line_threshold (None: no stop-line rule) or rollout.NAME, a "
+                 "parameter of the row's rollout (pomcp: threshold, max_acceleration, desired_speed, delta; "
+                 "pomcp-improved, pomcpow and courteous: the YieldingParameters fields and rollout_steps), and for "
+                 "courteous imposed_braking, comfortable_braking and reaction.NAME (the DriverReaction fields); a "
+                 "ttc KEY consecutive_checks or idm.NAME. A bad KEY is refused naming the valid ones. E.g. --set "
+                 "planner.tree_queries=500 --set pomcp-improved.rollout.lookahead=40 --set env.timeout=30")
 POLICIES_HELP = {
     "pomcp": "POMCP-DPW with the paper's parameters (paper_planner)",
     "pomcp-improved": "the planner beyond the paper (improved_planner: yielding rollout with a free-road tail, "
@@ -54,6 +55,10 @@ POLICIES_HELP = {
     "pomcpow": "POMCPOW with the improved planner's configuration (pomcpow_planner: 2000 queries, yielding rollout, "
                "depth 40, stop-line yield rule; observation nodes hold weighted beliefs); the report adds its "
                "paired difference in time to cross against pomcp-improved and pomcp on the same traffic",
+    "courteous": "for dense traffic (courteous_planner): the improved planner's search in a model whose drivers "
+                 "brake for an ego in their way, at a cost per m/s^2 of the braking it imposes beyond a comfortable "
+                 "level, without the stop-line rule; the report adds its paired difference in time to cross "
+                 "against ttc, pomcp-improved and pomcp on the same traffic",
     "ttc": "the paper's time-to-collision baseline (threshold 4.5 s unless swept)",
     "random": "uniformly random accelerations",
 }
@@ -216,15 +221,16 @@ def episode_parser() -> argparse.ArgumentParser:
                     description="Run one T-junction episode in SUMO and print it step by step.")
     parser.add_argument("--policy", choices=POLICIES, default="pomcp",
                         help="default: pomcp (POMCP-DPW, the paper's parameters); pomcp-improved: the improved "
-                        "planner; pomcpow: POMCPOW with the improved configuration")
+                        "planner; pomcpow: POMCPOW with the improved configuration; courteous: the planner for dense "
+                        "traffic")
     parser.add_argument("--turn", choices=("left", "right"), default="left", help="default: left")
     parser.add_argument("--density", type=number(0, MAX_DENSITY, " vehicles per second"), default=0.2,
                         help=f"vehicles per second, both directions together, 0..{MAX_DENSITY:g} (default 0.2)")
     parser.add_argument("--threshold", type=number(0, unit=" s", low_open=True),
                         help="TTC threshold in s, for --policy ttc (default 4.5)")
     parser.add_argument("--action-cost", type=number(0.03, unit="", low_open=True),
-                        help="the planners' action cost, for --policy pomcp, pomcp-improved or pomcpow (default: Table "
-                        "I's, 5)")
+                        help="the planners' action cost, for --policy pomcp, pomcp-improved, pomcpow or courteous "
+                        "(default: Table I's, 5)")
     parser.add_argument("--seed", type=integer(0), default=0, help="episode seed (default 0)")
     parser.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE", help=SETTINGS_HELP)
     parser.add_argument("--export", metavar="PATH.json", help="save the episode export (with the beliefs)")

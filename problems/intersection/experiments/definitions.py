@@ -6,10 +6,11 @@ parameter) and a number of episodes per cell (the paper: 1000). :func:`run_exper
 runner, ``pomdpkit.experiment.runner``), then :func:`write_report` writes ``DIR/NAME.md`` and the PNG figures.
 
 - ``tables``: Tables II and III: right and left turns at density 0.2; POMCP-DPW with the paper's parameters
-  (``pomcp``), the improved planner (``pomcp-improved``), POMCPOW (``pomcpow``), TTC (4.5 s) and random.
+  (``pomcp``), the improved planner (``pomcp-improved``), POMCPOW (``pomcpow``), the courteous planner for dense
+  traffic (``courteous``), TTC (4.5 s) and random.
 - ``threshold``: Fig. 5: the TTC policy's metrics against its threshold, 0.1..5.0 s, right turn, density 0.2.
 - ``tradeoff``: Fig. 6: collision rate against time to cross as POMCP's action cost and TTC's threshold vary.
-- ``density``: Fig. 7: the three planners (pomcp, pomcp-improved, pomcpow) and TTC over densities 0.1..0.9,
+- ``density``: Fig. 7: the four planners (pomcp, pomcp-improved, pomcpow, courteous) and TTC over densities 0.1..0.9,
   right turn (as the paper) and left turn; the right turn's cells and seeds come first, so a results file of the
   right turn alone is extended by the left turn's cells.
 - ``fidelity``: the planning model's position-prediction error against SUMO by horizon (``fidelity.py``).
@@ -103,8 +104,9 @@ def _cell(policy: str, turn: str = "right", density: float = 0.2, **swept: Any) 
 
 
 EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
-    Experiment("tables", "Tables II and III: POMCP-DPW (the paper's planner, pomcp, and the improved one, "
-               "pomcp-improved), POMCPOW (pomcpow), TTC (4.5 s) and random, right and left turns, density 0.2",
+    Experiment("tables", "Tables II and III: POMCP-DPW (the paper's planner, pomcp, the improved one, "
+               "pomcp-improved, and the courteous one, courteous), POMCPOW (pomcpow), TTC (4.5 s) and random, right "
+               "and left turns, density 0.2",
                [_cell(p, turn) for turn in ("right", "left") for p in POLICIES]),
     Experiment("threshold", "Fig. 5: TTC metrics against the threshold (0.1-5.0 s), right turn, density 0.2",
                [_cell("ttc", threshold=t) for t in THRESHOLDS],
@@ -113,10 +115,10 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
                [_cell("ttc", threshold=t) for t in THRESHOLDS]
                + [_cell("pomcp", action_cost=c) for c in ACTION_COSTS],
                metrics=("time_to_cross", "collision_rate", "success_rate")),
-    Experiment("density", "Fig. 7: POMCP-DPW (pomcp, pomcp-improved), POMCPOW (pomcpow) and TTC over traffic "
-               "densities 0.1-0.9, right turn (the paper's) and left turn (--only turn=left)",
+    Experiment("density", "Fig. 7: POMCP-DPW (pomcp, pomcp-improved, courteous), POMCPOW (pomcpow) and TTC over "
+               "traffic densities 0.1-0.9, right turn (the paper's) and left turn (--only turn=left)",
                [_cell(p, turn, d) for turn in ("right", "left") for d in DENSITIES
-                for p in ("pomcp", "pomcp-improved", "pomcpow", "ttc")],
+                for p in ("pomcp", "pomcp-improved", "pomcpow", "courteous", "ttc")],
                metrics=("success_rate", "time_to_cross", "braking_time", "waiting_time")),
     Experiment("fidelity", "Prediction error of the planning model against SUMO by horizon (paper: 2.15 m at "
                "10 steps), the ego waiting or crossing by TTC", [{"ego": "wait", "turn": "right", "density": 0.2},

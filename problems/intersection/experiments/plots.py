@@ -12,8 +12,8 @@ from pathlib import Path
 from . import paper
 from .tables import METRICS, POLICY_NAMES, fidelity_summary, group, summarize
 
-COLOURS = {"pomcp": "black", "pomcp-improved": "tab:green", "pomcpow": "tab:purple", "ttc": "tab:blue",
-           "random": "tab:red"}
+COLOURS = {"pomcp": "black", "pomcp-improved": "tab:green", "pomcpow": "tab:purple", "courteous": "tab:orange",
+           "ttc": "tab:blue", "random": "tab:red"}
 PAPER_STYLE = {"linestyle": "--", "linewidth": 1.2, "alpha": 0.7}
 
 

@@ -4,6 +4,7 @@ is the policy's kind and whose fields are its parameters (``policies/parameters.
 - ``pomcp``: POMCP-DPW with the paper's parameters (``presets.PAPER``);
 - ``pomcp-improved``: the planner beyond the paper (``presets.IMPROVED``);
 - ``pomcpow``: POMCPOW with the improved configuration (``presets.POMCPOW``);
+- ``courteous``: for dense traffic, planning with drivers who react to the ego (``presets.COURTEOUS``);
 - ``ttc``: the paper's TTC baseline (:class:`TTCRow`), with the cell's threshold;
 - ``random``: uniformly random accelerations (:class:`RandomRow`).
 
@@ -31,7 +32,7 @@ import attrs
 
 from ..policies.baselines import IDMParameters, RandomTJunctionPolicy, TTCPolicy
 from ..policies.parameters import Row
-from ..policies.presets import IMPROVED, PAPER, POMCPOW, PlannerRow
+from ..policies.presets import COURTEOUS, IMPROVED, PAPER, POMCPOW, PlannerRow
 
 
 @attrs.frozen
@@ -63,6 +64,7 @@ ROWS: dict[str, Row] = {
     "pomcp": PAPER,
     "pomcp-improved": IMPROVED,
     "pomcpow": POMCPOW,
+    "courteous": COURTEOUS,
     "ttc": TTCRow(),
     "random": RandomRow(),
 }

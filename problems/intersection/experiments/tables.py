@@ -20,10 +20,11 @@ import numpy as np
 from . import paper
 
 Z95 = 1.959963984540054  # two-sided 95 % quantile of the standard normal
-POLICY_NAMES = {"pomcp": "POMCP-DPW", "pomcp-improved": "POMCP-DPW improved", "pomcpow": "POMCPOW", "ttc": "TTC",
-                "random": "random"}
+POLICY_NAMES = {"pomcp": "POMCP-DPW", "pomcp-improved": "POMCP-DPW improved", "pomcpow": "POMCPOW",
+                "courteous": "POMCP-DPW courteous", "ttc": "TTC", "random": "random"}
 """Display names of the policies, in the tables' order."""
-PAIRED = {"pomcp-improved": ("ttc", "pomcp"), "pomcpow": ("pomcp-improved", "pomcp")}
+PAIRED = {"pomcp-improved": ("ttc", "pomcp"), "pomcpow": ("pomcp-improved", "pomcp"),
+          "courteous": ("ttc", "pomcp-improved", "pomcp")}
 """The policies beyond the paper, each with the policies its paired differences are taken against."""
 
 

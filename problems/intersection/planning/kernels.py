@@ -22,6 +22,7 @@ vector, the *model* (built by :func:`pack_model`):
 - ``[DYNAMICS, +144)``: (2, 2, 6, 6): per mode (CV, CA) the transition matrix F and the noise factor S (S S^T = Q),
   both block-diagonal per axis (checked): the transition sums the 36 terms of the two 3 x 3 blocks;
 - ``[NOISE_COLUMNS, +12)``: (2, 6): per mode, 1 where a column of S is not zero (its normal is drawn), else 0;
+- ``[REACTION, +N_REACTION)``: the drivers' reaction to the ego and its braking cost (``reaction_kernel.py``);
 - ``[PATH, end)``: (k, 6): the ego path's vertices, rows [s, x, y, heading of the segment starting there, its sin,
   its cos] (sin and cos by ``math``, as numba computes them: a lookup saves ~45 ns per step of a rollout).
 """
@@ -37,6 +38,7 @@ from scipy.special import ndtr
 from pomdpkit.compiled_random import new_stream, standard_normal, uniform
 
 from ..reward import ACCELERATIONS
+from .reaction_kernel import N_REACTION, pack_reaction, react
 from .state import (
     CAR_FIELDS,
     COLLIDED,
@@ -64,7 +66,8 @@ THRESHOLDS = N_PARAMS
 CV_PROBABILITY = THRESHOLDS + 2
 DYNAMICS = CV_PROBABILITY + 2
 NOISE_COLUMNS = DYNAMICS + 2 * 2 * 6 * 6
-PATH = NOISE_COLUMNS + 2 * 6
+REACTION = NOISE_COLUMNS + 2 * 6
+PATH = REACTION + N_REACTION
 
 
 def pack_model(problem) -> np.ndarray:
@@ -92,7 +95,7 @@ def pack_model(problem) -> np.ndarray:
                              [math.cos(h) for h in headings]])
     used = np.any(S != 0.0, axis=1).astype(float)  # (2, 6): the columns of each mode's S that are not zero
     return np.concatenate([p, thresholds, ndtr(thresholds), dynamics.reshape(-1), used.reshape(-1),
-                           table.reshape(-1)])
+                           pack_reaction(problem), table.reshape(-1)])
 
 
 @njit(cache=True, inline="always")
@@ -200,7 +203,7 @@ def transition_into(state, action_index, noise, model, nxt):
     ex, ey, e_sin, e_cos = path_frame(model, s)
     ex -= model[CAR_HALF_LENGTH] * e_sin  # the ego's centre, half a car behind its front bumper
     ey -= model[CAR_HALF_LENGTH] * e_cos
-    collided = False
+    collided, reward = False, model[ACTION_COSTS + action_index]
     touch_squared = 4.0 * (model[HIT_HALF_LENGTH] ** 2 + model[HIT_HALF_WIDTH] ** 2)  # circumscribed diameter^2
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
@@ -213,6 +216,7 @@ def transition_into(state, action_index, noise, model, nxt):
                     total += model[f + 6 * r + c] * state[base + c] + model[f + 36 + 6 * r + c] * noise[i, c]
                 nxt[base + r] = total
         nxt[base + MODE] = mode
+        reward += react(state, nxt, base, s, v, ex, ey, e_sin, e_cos, model, REACTION)  # 0 unless the block is on
         dx, dy = nxt[base] - ex, nxt[base + 3] - ey
         if not collided and dx * dx + dy * dy <= touch_squared:  # else too far apart to touch: no heading needed
             vx, vy = nxt[base + 1], nxt[base + 4]
@@ -220,7 +224,6 @@ def transition_into(state, action_index, noise, model, nxt):
             c_sin, c_cos = (vx / speed, vy / speed) if speed > 0.0 else (0.0, 1.0)  # heading atan2(vx, vy)
             collided = footprints_overlap(ex, ey, e_sin, e_cos, nxt[base], nxt[base + 3], c_sin, c_cos,
                                           model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH])
-    reward = model[ACTION_COSTS + action_index]
     if collided:
         nxt[STATUS] = COLLIDED
         reward += model[COLLISION_REWARD]

@@ -7,6 +7,9 @@
   under its mode's linear-Gaussian dynamics (``dynamics.MotionModel``).
 - Observation (:class:`~.observation.Observation`): the ego exactly; per car within ``sensor_range`` its centre
   with noise ``sigma_position``, its exact heading atan2(vx, vy) and its speed with noise ``sigma_speed``.
+- Reactive drivers (``reaction``, beyond the paper; None by default: the cars ignore the ego): a car whose way
+  the ego blocks drives the IDM towards it (``reaction.DriverReaction``); with ``reward_model.imposed_braking`` the
+  braking the ego imposes on the cars costs reward.
 - Reward: ``reward.Reward`` (paper Table I). Terminal on collision (the footprints, 5 x 1.8 m, inflated by
   ``collision_margin``, overlap) or crossing (the ego's front reaches the end of its path).
 
@@ -42,6 +45,7 @@ from ..observation import EgoState, Observation
 from ..reward import ACCELERATIONS, Reward
 from . import reference
 from .dynamics import MotionModel, SensorModel, car_imm
+from .reaction import DriverReaction, reaction_or_none
 from .scene import InitialScene, compiled_kernels
 from .state import (
     CAR_FIELDS,
@@ -100,6 +104,7 @@ class TJunction(POMDP):
     initial_mode_probabilities: Any = attrs.field(default=None, converter=_probabilities_or_none)
     initial_acceleration_std: float = attrs.field(default=1.0, validator=attrs.validators.ge(0))
     reward_model: Reward = attrs.field(factory=Reward)
+    reaction: DriverReaction | None = attrs.field(default=None, converter=reaction_or_none)  # None: cars ignore the ego
     geometry: TJunctionGeometry = attrs.field(factory=TJunctionGeometry)
     use_kernels: bool = attrs.field(default=True)  # False: always the numpy reference (for tests and debugging)
 
@@ -153,6 +158,8 @@ class TJunction(POMDP):
         """The reward of a step that led to ``next_state`` (it records whether that step collided or crossed)."""
         if state.vector[STATUS] != RUNNING:
             return 0.0
+        if self.reward_model.imposed_braking > 0.0:
+            return reference.step_reward(self, action, state.vector, next_state.vector)
         return self._rewards[action][int(next_state.vector[STATUS])]
 
     def step(self, state: TJunctionState, action: float, rng: np.random.Generator) -> Step:

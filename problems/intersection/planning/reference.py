@@ -8,7 +8,8 @@ One step of ``dt``: (1) the ego moves along its path under the action; (2) each 
 probability ``switching[mode]`` and the car moves under its new mode's linear-Gaussian dynamics; (3) the step
 collides when the ego's footprint overlaps a car's (oriented rectangles, inflated by ``collision_margin``) and
 crosses when the ego reaches the end of its path; (4) reward from ``Reward``; (5) cars within the sensor range
-are measured.
+are measured. With reactive drivers (``TJunction.reaction``) or a cost of imposed braking, a car whose way the ego
+blocks drives the IDM towards it after (2) (:func:`react_to_ego`, ``reaction.py``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from .state import (
     NOISE_SENSOR,
     PHYSICAL,
     RUNNING,
+    STATUS,
     TIME,
 )
 
@@ -94,7 +96,10 @@ def reference_transition(problem, vector: np.ndarray, action: float,
 
     F, S, thresholds = problem.motion_arrays
     modes = switch_modes(modes, thresholds, noise[:, NOISE_MODE])
-    cars = move_cars(cars, modes, F, S, noise[:, :PHYSICAL])
+    before, cars = cars, move_cars(cars, modes, F, S, noise[:, :PHYSICAL])
+    imposed = []
+    if problem.reaction is not None or problem.reward_model.imposed_braking > 0.0:
+        cars, imposed = react_to_ego(problem, s, v, before, cars)
 
     ego_x, ego_y, ego_theta = ego_centre(problem, s)
     half_length = g.car_length / 2 + problem.collision_margin / 2
@@ -106,7 +111,7 @@ def reference_transition(problem, vector: np.ndarray, action: float,
     )
     crossed = s >= problem.path.length
     status = COLLIDED if collided else (CROSSED if crossed else RUNNING)
-    reward = problem.reward_model(action, collided, crossed)
+    reward = _reward(problem.reward_model, action, imposed, collided, crossed)
     next_vector = np.concatenate([[s, v, action, vector[TIME] + problem.dt, status],
                                   np.column_stack([cars, modes]).reshape(-1)])
     return next_vector, reward
@@ -120,3 +125,70 @@ def reference_step(problem, vector: np.ndarray, action: float,
     cars = next_vector[HEADER:].reshape(-1, CAR_FIELDS)[:, :PHYSICAL]
     rows, in_range = measure(cars, problem.sensor, noise[:, NOISE_SENSOR:NOISE_SENSOR + 3])
     return next_vector, rows, in_range, reward
+
+
+def _reward(reward_model, action: float, imposed, collided: bool, crossed: bool) -> float:
+    """``reward_model(action, collided, crossed)`` with the imposed braking's rewards added in car order after the
+    action cost (the order of the compiled transition's sum)."""
+    if not len(imposed):
+        return reward_model(action, collided, crossed)
+    total = reward_model.action_costs[float(action)]
+    for r in imposed:
+        total += r
+    if collided:
+        return total + reward_model.collision
+    return total + reward_model.goal if crossed else total
+
+
+def react_to_ego(problem, s: float, v: float, before: np.ndarray,
+                 after: np.ndarray) -> tuple[np.ndarray, list[float]]:
+    """The cars' reaction to the ego (``reaction.py``): ``before`` (n, 6) the cars at the start of the step,
+    ``after`` (n, 6) their CV / CA step, (s, v) the ego's arc length (m) and speed (m/s) at its end. Returns the
+    cars after the step (a copy of ``after``, rows along the lane replaced where a car reacts) and the reward of
+    the braking imposed on each car (n,)."""
+    from .reaction import DriverReaction, lanes_crossed
+
+    g, reaction = problem.geometry, problem.reaction or DriverReaction()
+    cost, comfortable, dt = problem.reward_model.imposed_braking, problem.reward_model.comfortable_braking, problem.dt
+    ex, ey, theta = ego_centre(problem, s)
+    e_sin, e_cos = math.sin(theta), math.cos(theta)
+    half_length, half_width = g.car_length / 2, g.car_width / 2
+    reach_x = half_length * abs(e_sin) + half_width * abs(e_cos)  # the ego footprint's half extents along x, y
+    reach_y = half_length * abs(e_cos) + half_width * abs(e_sin)
+    near, far = lanes_crossed(problem)
+    cars, imposed = after.copy(), []
+    for car, moved in zip(before, cars, strict=True):
+        x, vx, y = car[0], car[1], car[3]
+        d = 1.0 if y < 0.0 else -1.0  # the near lane runs east, the far lane west
+        lane_y = g.eastbound_y if d > 0.0 else g.westbound_y
+        in_lane = abs(ey - lane_y) < reach_y + half_width
+        in_zone = (near if d > 0.0 else far) and s > problem.stop_line_s and ey - reach_y < lane_y + half_width
+        ahead = d * (ex - x)
+        if ahead <= 0.0 or not (in_lane or in_zone):
+            imposed.append(0.0)
+            continue
+        gap = max(ahead - reach_x - half_length, 0.01)
+        speed, leader = max(d * vx, 0.0), max(d * v * e_sin, 0.0)
+        a_max, v0 = reaction.max_acceleration, reaction.desired_speed
+        free = 1.0 - (speed / v0) ** reaction.delta if speed < v0 else 0.0
+        desired = reaction.min_gap + max(speed * reaction.headway
+                                         + speed * (speed - leader) / (2.0 * math.sqrt(a_max * reaction.deceleration)),
+                                         0.0)
+        a = max(a_max * (free - (desired / gap) ** 2), -reaction.max_deceleration)
+        if problem.reaction is not None and a < d * (moved[1] - vx) / dt:
+            v_next = speed + a * dt
+            travel = speed * speed / (2.0 * -a) if v_next < 0.0 else speed * dt + a * dt * dt / 2.0
+            moved[0], moved[1], moved[2] = x + d * travel, d * max(v_next, 0.0), d * a
+        braking = min(-a, speed / dt)  # the speed it can shed: a stopped car brakes no more
+        imposed.append(0.0 if braking <= 0.0 else -cost * max(braking - comfortable, 0.0) * dt)
+    return cars, imposed
+
+
+def step_reward(problem, action: float, vector: np.ndarray, next_vector: np.ndarray) -> float:
+    """The reward of the step under ``action`` from state ``vector`` to ``next_vector`` (which records whether it
+    collided or crossed), the braking imposed on the cars included."""
+    before = vector[HEADER:].reshape(-1, CAR_FIELDS)[:, :PHYSICAL]
+    after = next_vector[HEADER:].reshape(-1, CAR_FIELDS)[:, :PHYSICAL]
+    _, imposed = react_to_ego(problem, next_vector[EGO_S], next_vector[EGO_V], before, after)
+    status = next_vector[STATUS]
+    return _reward(problem.reward_model, action, imposed, status == COLLIDED, status == CROSSED)

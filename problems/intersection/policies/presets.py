@@ -1,8 +1,10 @@
 """The T-junction's planners as data: :class:`PlannerRow` (a solver configuration, its leaf estimator inside, and
-the stop-line rule) and the three configured ones, :data:`PAPER` (POMCP-DPW with the paper's parameters),
-:data:`IMPROVED` (the planner beyond the paper) and :data:`POMCPOW` (POMCPOW with the improved configuration), with
-their builders :func:`paper_planner`, :func:`improved_planner`, :func:`pomcpow_planner` and
-:data:`PLANNER_PRESETS`, the builders by name.
+the stop-line rule), :class:`CourteousRow` (a planner row planning with drivers who react to the ego and a cost of
+the braking it imposes on them) and the four configured ones, :data:`PAPER` (POMCP-DPW with the paper's
+parameters), :data:`IMPROVED` (the planner beyond the paper), :data:`POMCPOW` (POMCPOW with the improved
+configuration) and :data:`COURTEOUS` (for dense traffic), with their builders :func:`paper_planner`,
+:func:`improved_planner`, :func:`pomcpow_planner`, :func:`courteous_planner` and :data:`PLANNER_PRESETS`, the
+builders by name.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import attrs
 
 import pomdpkit
 
+from ..planning.reaction import DriverReaction
 from .baselines import StopLineYield
 from .parameters import INLINE, Row
 from .rollouts import TTCRolloutEstimator, YieldingRolloutEstimator
@@ -57,6 +60,32 @@ class PlannerRow(Row):
         return StopLineYield(planner, problem, self.stop_line_threshold)
 
 
+@attrs.frozen
+class CourteousRow(PlannerRow):
+    """A :class:`PlannerRow` that plans in the cell's model with drivers who react to the ego (``reaction``, the
+    IDM of ``planning/reaction.py``) and a reward of -``imposed_braking`` per m/s^2 of deceleration beyond
+    ``comfortable_braking`` (m/s^2) that the ego makes a car need, per car and second (``reward.Reward``'s
+    fields). Its settings are a planner row's, those three and ``reaction.NAME``."""
+
+    reaction: DriverReaction = attrs.field(factory=DriverReaction,
+                                           validator=attrs.validators.instance_of(DriverReaction))
+    imposed_braking: float = attrs.field(default=20.0, validator=attrs.validators.ge(0))
+    comfortable_braking: float = attrs.field(default=1.0, validator=attrs.validators.ge(0))
+
+    def planning_model(self, problem):
+        """``problem`` (a ``TJunction``) with this row's reacting drivers and cost of imposed braking."""
+        reward = attrs.evolve(problem.reward_model, imposed_braking=self.imposed_braking,
+                              comfortable_braking=self.comfortable_braking)
+        return attrs.evolve(problem, reaction=self.reaction, reward_model=reward)
+
+    def record(self, problem) -> dict[str, Any]:
+        return super().record(self.planning_model(problem))
+
+    def build(self, problem, seed: int | None = None):
+        """The planner on :meth:`planning_model` of ``problem`` (its belief is ``problem``'s: the same IMM)."""
+        return super().build(self.planning_model(problem), seed)
+
+
 PAPER = PlannerRow(
     pomdpkit.make_solver(
         "pomcp-dpw",
@@ -95,6 +124,14 @@ beliefs (the compiled model's observe and observation log-likelihood kernels; th
 weights). The experiments' ``pomcpow`` row."""
 
 
+COURTEOUS = CourteousRow(IMPROVED.solver, stop_line_threshold=None)
+"""For dense traffic (issue 16): the improved planner's search (depth 40, yielding rollout and free-road tail, 2000
+queries) in a model whose drivers brake for an ego in their way, at a cost for the braking it imposes, without the
+stop-line rule: it enters a gap that the approaching driver closes by braking gently, instead of waiting for a gap
+that needs no braking at all (the improved planner) or forcing its way in (the paper's). The experiments'
+``courteous`` row; its measured results are in the README (Dense traffic)."""
+
+
 def paper_planner(problem, seed: int | None = None, **settings: Any):
     """The :data:`PAPER` planner for ``problem``; keywords set any of its settings (a POMCP-DPW parameter,
     ``rollout`` as an estimator or a mapping of its parameters, ``stop_line_threshold``)."""
@@ -112,5 +149,12 @@ def pomcpow_planner(problem, seed: int | None = None, **settings: Any):
     return POMCPOW.with_settings(settings, "pomcpow_planner").build(problem, seed)
 
 
-PLANNER_PRESETS = {"paper": paper_planner, "improved": improved_planner, "pomcpow": pomcpow_planner}
+def courteous_planner(problem, seed: int | None = None, **settings: Any):
+    """The :data:`COURTEOUS` planner for ``problem``; keywords set any of its settings (``imposed_braking``,
+    ``reaction`` as a ``DriverReaction`` or a mapping of its fields, any of the improved planner's)."""
+    return COURTEOUS.with_settings(settings, "courteous_planner").build(problem, seed)
+
+
+PLANNER_PRESETS = {"paper": paper_planner, "improved": improved_planner, "pomcpow": pomcpow_planner,
+                   "courteous": courteous_planner}
 """The planners' builders by name: ``builder(problem, seed, **settings)``."""
