@@ -69,8 +69,8 @@ class CourteousRow(PlannerRow):
 
     reaction: DriverReaction = attrs.field(factory=DriverReaction,
                                            validator=attrs.validators.instance_of(DriverReaction))
-    imposed_braking: float = attrs.field(default=20.0, validator=attrs.validators.ge(0))
-    comfortable_braking: float = attrs.field(default=1.0, validator=attrs.validators.ge(0))
+    imposed_braking: float = attrs.field(default=100.0, validator=attrs.validators.ge(0))
+    comfortable_braking: float = attrs.field(default=2.5, validator=attrs.validators.ge(0))
 
     def planning_model(self, problem):
         """``problem`` (a ``TJunction``) with this row's reacting drivers and cost of imposed braking."""
@@ -126,10 +126,11 @@ weights). The experiments' ``pomcpow`` row."""
 
 COURTEOUS = CourteousRow(IMPROVED.solver, stop_line_threshold=None)
 """For dense traffic (issue 16): the improved planner's search (depth 40, yielding rollout and free-road tail, 2000
-queries) in a model whose drivers brake for an ego in their way, at a cost for the braking it imposes, without the
-stop-line rule: it enters a gap that the approaching driver closes by braking gently, instead of waiting for a gap
-that needs no braking at all (the improved planner) or forcing its way in (the paper's). The experiments'
-``courteous`` row; its measured results are in the README (Dense traffic)."""
+queries) in a model whose drivers brake for an ego in their way, without the stop-line rule, at a cost of 100 per
+m/s^2 and second of the braking it makes a car need beyond 2.5 m/s^2 (below that, free): it enters a gap that the
+approaching drivers close by braking at most about 2.5 m/s^2, instead of waiting for a gap whose TTC exceeds 4.5 s
+(the improved planner) or forcing its way in (the paper's). The values were picked on 10 episodes at density 0.9
+(README, Dense traffic). The experiments' ``courteous`` row."""
 
 
 def paper_planner(problem, seed: int | None = None, **settings: Any):
