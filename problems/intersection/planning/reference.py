@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ..geometry import rectangles_overlap
+from .reaction import DriverReaction, lanes_crossed
 from .state import (
     CAR_FIELDS,
     COLLIDED,
@@ -146,8 +147,6 @@ def react_to_ego(problem, s: float, v: float, before: np.ndarray,
     ``after`` (n, 6) their CV / CA step, (s, v) the ego's arc length (m) and speed (m/s) at its end. Returns the
     cars after the step (a copy of ``after``, rows along the lane replaced where a car reacts) and the reward of
     the braking imposed on each car (n,)."""
-    from .reaction import DriverReaction, lanes_crossed
-
     g, reaction = problem.geometry, problem.reaction or DriverReaction()
     cost, comfortable, dt = problem.reward_model.imposed_braking, problem.reward_model.comfortable_braking, problem.dt
     ex, ey, theta = ego_centre(problem, s)

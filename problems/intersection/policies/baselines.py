@@ -28,6 +28,7 @@ import numpy as np
 
 from pomdpkit import Policy, RandomPolicy
 
+from ..planning.reaction import lanes_crossed
 from ..reward import ACCELERATIONS
 
 
@@ -122,10 +123,7 @@ class RandomTJunctionPolicy(RandomPolicy):
 def conflicting_lanes(problem) -> tuple[bool, bool]:
     """Whether the ego's path comes close enough to the (near, far) lane for a car there to touch it: within a
     car width plus the collision margin of the lane's centre line. Left turn (True, True), right (True, False)."""
-    g = problem.geometry
-    _, y, _ = problem.path.pose(np.linspace(0.0, problem.path.length, 2001))
-    reach = g.car_width + problem.collision_margin
-    return (bool(np.min(np.abs(y - g.eastbound_y)) < reach), bool(np.min(np.abs(y - g.westbound_y)) < reach))
+    return lanes_crossed(problem)
 
 
 class StopLineYield(Policy):
