@@ -14,15 +14,16 @@ from numba import njit
 
 import pomdpkit as pk
 from pomdpkit.compiled import CONTINUOUS
+from pomdpkit.compiled_random import standard_normal
 
 DOOR, MOVE_NOISE, SENSOR_NOISE = 4.0, 0.2, 0.5
 
 
 @njit(cache=True)
-def walk_step(state, action_index, rng, data, out):
+def walk_step(state, action_index, stream, data, out):
     """state = [x (m), 1 once through the door]; action 0 steps back, 1 forward (1 m, with noise); the next
     state goes into ``out``."""
-    out[0] = state[0] + (1.0 if action_index == 1 else -1.0) + MOVE_NOISE * rng.standard_normal()
+    out[0] = state[0] + (1.0 if action_index == 1 else -1.0) + MOVE_NOISE * standard_normal(stream)
     out[1], reward = state[1], -1.0
     if out[0] >= DOOR:
         out[1], reward = 1.0, 9.0
@@ -30,9 +31,9 @@ def walk_step(state, action_index, rng, data, out):
 
 
 @njit(cache=True)
-def walk_observe(next_state, action_index, rng, data):
+def walk_observe(next_state, action_index, stream, data):
     """The observation after a step: the position with Gaussian noise."""
-    return np.array([next_state[0] + SENSOR_NOISE * rng.standard_normal()])
+    return np.array([next_state[0] + SENSOR_NOISE * standard_normal(stream)])
 
 
 @njit(cache=True)
@@ -41,7 +42,7 @@ def walk_is_terminal(state, data):
 
 
 @njit(cache=True)
-def distance_leaf(state, depth, rng, data):
+def distance_leaf(state, depth, stream, data):
     return data[0][0] * max(DOOR - state[0], 0.0)  # -1 per metre still to walk
 
 

@@ -8,10 +8,12 @@ then search entirely inside one compiled call per decision; without a compiled l
 rollout over the model's own ``step`` (or a constant leaf value), so a plain swap of solvers stays compiled.
 
 The functions are ``numba.njit`` functions (``cache=True`` recommended); numba specializes the engine for them, so
-a problem plugs in without the solver knowing it. Randomness comes from the caller's ``numpy.random.Generator``,
-handed to the kernels (numba supports Generator arguments and methods); a kernel drawing many numbers per call (a
-rollout) can expand one draw of it into a fast inline stream (``pomdpkit.compiled_random``, ~6 ns a normal against
-~14.5 ns through the Generator).
+a problem plugs in without the solver knowing it. Randomness: every kernel the engine calls takes a ``stream``,
+a fast random stream of ``pomdpkit.compiled_random`` (a uint64 array of shape (4,)) that the engine seeds ONCE
+per search from the caller's ``numpy.random.Generator``; a kernel draws from it with ``uniform(stream)``,
+``integers(stream, n)`` or ``standard_normal(stream)`` (inlined, ~2 ns and ~6 ns, against ~8 ns and ~14.5 ns
+through a Generator), so the same seed gives the same tree. From Python, ``compiled_random.stream_from(rng)``
+makes a stream to call a kernel with.
 
 This module needs neither numba nor numpy at import: it only describes the contract.
 """
@@ -35,7 +37,8 @@ def _is_callable(instance, attribute, value):
 
 
 def _kernel_taking(*names: str):
-    """A validator: a compiled function taking exactly ``names`` (checked on its Python source function)."""
+    """A validator: a compiled function taking exactly ``names`` (checked on its Python source function), its
+    random numbers from a ``stream`` (a kernel of the contract before streams took a Generator named ``rng``)."""
 
     def check(instance, attribute, value):
         if value is None and attribute.default is None:
@@ -46,10 +49,15 @@ def _kernel_taking(*names: str):
             parameters = list(inspect.signature(function).parameters)
         except (TypeError, ValueError):  # no signature to read: trust it
             return
+        where = f"{type(instance).__name__}.{attribute.name}"
+        name = getattr(function, "__name__", function)
         if len(parameters) != len(names):
-            raise TypeError(f"CompiledModel.{attribute.name} must take ({', '.join(names)}), but "
-                            f"{getattr(function, '__name__', function)} takes ({', '.join(parameters)}): "
+            raise TypeError(f"{where} must take ({', '.join(names)}), but {name} takes ({', '.join(parameters)}): "
                             + _STEP_HINT * (len(names) == 5))
+        if "stream" in names and parameters[names.index("stream")] == "rng":
+            raise TypeError(f"{where}: {name} takes rng, but kernels now take stream (a pomdpkit.compiled_random "
+                            "stream): rename rng to stream and draw with uniform(stream) or "
+                            "standard_normal(stream) from pomdpkit.compiled_random")
 
     return check
 
@@ -72,8 +80,8 @@ def _is_tuple(instance, attribute, value):
 class CompiledModel:
     """A generative model as compiled functions on state vectors of shape (L,), float64.
 
-    - ``step(state, action_index, rng, data, out) -> (reward, observation_key)``: one sampled step, the next state
-      written into ``out`` (shape (L,), never the same array as ``state``; ``state`` itself must not be written).
+    - ``step(state, action_index, stream, data, out) -> (reward, observation_key)``: one sampled step, its random
+      numbers drawn from ``stream`` (see the module docstring), the next state written into ``out`` (shape (L,), never the same array as ``state``; ``state`` itself must not be written).
       ``observation_key`` (int) is :data:`CONTINUOUS` for a continuous observation, else a number >= 0 that two
       observations from the same history and action share exactly when they are equal.
     - ``is_terminal(state, data) -> bool``.
@@ -85,7 +93,7 @@ class CompiledModel:
       observation, or None when it has none; with it the search keeps the subtree of a real step (tree reuse).
     - ``rollout_step`` (optional): ``step``'s signature and next state, without drawing the observation (its
       key is ignored), for the random rollouts below the tree, which need only (s', r); default ``step``.
-    - ``observe`` (optional): ``observe(next_state, action_index, rng, data) -> observation`` (a float64 array),
+    - ``observe`` (optional): ``observe(next_state, action_index, stream, data) -> observation`` (a float64 array),
       the observation a step to ``next_state`` emits; with ``to_vector`` (optional, Python: a state as its
       vector) it lets :class:`KernelPOMDP` derive the Python ``step`` from the kernels, so the model is written
       once.
@@ -93,7 +101,7 @@ class CompiledModel:
       log p(observation | action, next_state); with ``observe`` it lets POMCPOW search compiled.
     """
 
-    step: Any = attrs.field(validator=_kernel_taking("state", "action_index", "rng", "data", "out"))
+    step: Any = attrs.field(validator=_kernel_taking("state", "action_index", "stream", "data", "out"))
     is_terminal: Any = attrs.field(validator=_kernel_taking("state", "data"))
     data: tuple = attrs.field(validator=_is_tuple)
     actions: tuple = attrs.field(converter=tuple)
@@ -101,8 +109,9 @@ class CompiledModel:
     from_vector: Callable[[Any], Any] = attrs.field(validator=_is_callable)
     observation_key: Callable[[Any], int | None] | None = attrs.field(default=None, validator=_optional_callable)
     rollout_step: Any = attrs.field(default=None,
-                                    validator=_kernel_taking("state", "action_index", "rng", "data", "out"))
-    observe: Any = attrs.field(default=None, validator=_kernel_taking("next_state", "action_index", "rng", "data"))
+                                    validator=_kernel_taking("state", "action_index", "stream", "data", "out"))
+    observe: Any = attrs.field(default=None,
+                               validator=_kernel_taking("next_state", "action_index", "stream", "data"))
     to_vector: Callable[[Any], Any] | None = attrs.field(default=None, validator=_optional_callable)
     observation_log_likelihood: Any = attrs.field(
         default=None, validator=_kernel_taking("observation", "action_index", "next_state", "data"))
@@ -110,8 +119,9 @@ class CompiledModel:
 
 @attrs.frozen
 class CompiledLeaf:
-    """A compiled leaf value: ``estimate(state, depth_remaining, rng, data) -> float`` (the discounted return of a
-    rollout from ``state`` for at most ``depth_remaining`` steps, say) with its constant arrays ``data``."""
+    """A compiled leaf value: ``estimate(state, depth_remaining, stream, data) -> float`` (the discounted return of
+    a rollout from ``state`` for at most ``depth_remaining`` steps, say, its random numbers from ``stream``) with
+    its constant arrays ``data``."""
 
-    estimate: Any = attrs.field(validator=_is_callable)
+    estimate: Any = attrs.field(validator=_kernel_taking("state", "depth_remaining", "stream", "data"))
     data: tuple = attrs.field(validator=_is_tuple)

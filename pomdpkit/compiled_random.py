@@ -1,19 +1,22 @@
 """Fast random numbers inside compiled (numba) kernels, every one derived from the caller's numpy Generator.
 
 numba runs a ``numpy.random.Generator``'s methods by calling its bit generator through a function pointer: about
-8 ns per uniform and 14.5 ns per standard normal on this project's machine, where a compiled T-junction rollout
-draws ~500 normals, half its time. A kernel that draws many numbers therefore takes ONE integer (63 bits) from the
-Generator it was handed and expands it into a *stream*: the 4-word state (uint64 array, shape (4,)) of a
-xoshiro256++ generator (Blackman and Vigna, 2018; seeded with SplitMix64 as its authors recommend), from which
-:func:`uniform` and :func:`standard_normal` (the ziggurat method of Marsaglia and Tsang, 2000, with 256 layers)
-draw inline, ~2 ns and ~6 ns here. The same Generator seed gives the same numbers; the caller's Generator
-advances by one draw per stream.
+8 ns per uniform and 14.5 ns per standard normal on this project's machine, and typing a Generator argument costs
+~25 us per call from Python. The compiled search therefore takes ONE integer (63 bits) from the caller's
+Generator per search and expands it into a *stream*: the 4-word state (uint64 array, shape (4,)) of a
+xoshiro256++ generator (Blackman and Vigna, 2018; seeded with SplitMix64 as its authors recommend), which every
+kernel of the compiled contract (``pomdpkit.compiled``) receives as its ``stream`` argument, and from which
+:func:`uniform`, :func:`integers` and :func:`standard_normal` (the ziggurat method of Marsaglia and Tsang, 2000,
+with 256 layers) draw inline, ~2 ns and ~6 ns here. The same Generator seed gives the same numbers; the caller's
+Generator advances by one draw per stream.
 
-Usage inside an ``@njit`` kernel::
+Usage inside an ``@njit`` kernel that received ``stream``::
 
-    stream = new_stream(rng)        # rng: the numpy Generator the kernel received
     z = standard_normal(stream)     # N(0, 1)
     u = uniform(stream)             # [0, 1)
+    i = integers(stream, n)         # 0 .. n - 1
+
+and from Python, ``stream_from(rng)`` (``rng`` a numpy Generator) makes one to hand to a kernel.
 
 This module imports numba (the compiled kernels' optional dependency): ``import pomdpkit`` does not import it.
 numba's disk cache keys a kernel on its own file only: after editing this module, delete the ``__pycache__``
@@ -58,6 +61,12 @@ def new_stream(rng):
     return seeded_stream(rng.integers(0, 9223372036854775807))
 
 
+def stream_from(rng: np.random.Generator) -> np.ndarray:
+    """(Python.) A stream seeded by one draw from the numpy Generator ``rng``, as :func:`new_stream` inside numba:
+    the same Generator state gives the same stream either way."""
+    return seeded_stream(int(rng.integers(0, 9223372036854775807)))
+
+
 @njit(cache=True, inline="always")
 def next_word(stream):
     """The next 64 random bits of ``stream`` (advanced in place)."""
@@ -83,6 +92,13 @@ def _unit(word):
 def uniform(stream):
     """A double uniform on [0, 1) (53 random bits)."""
     return _unit(next_word(stream))
+
+
+@njit(cache=True, inline="always")
+def integers(stream, n):
+    """An integer uniform on 0 .. n - 1 (``n`` >= 1): floor(n u) for a 53-bit uniform u, which rounding never
+    lifts to n; its bias is below n / 2^53."""
+    return np.int64(uniform(stream) * n)
 
 
 # --- the ziggurat ----------------------------------------------------------------------------------------------------

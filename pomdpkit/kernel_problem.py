@@ -3,7 +3,8 @@
 Subclass :class:`KernelPOMDP`, implement ``compiled_model()`` (with ``observe`` and ``to_vector``, see
 :class:`~pomdpkit.compiled.CompiledModel`) and ``initial_state()``: the compiled searches run the kernels inside
 one compiled call per decision, and everything that needs a Python ``step`` (the Python search loop, ``simulate``
-on the problem itself, the particle filters) calls the same kernels, one step at a time. The observation is
+on the problem itself, the particle filters) calls the same kernels, one step at a time, with a stream of
+``pomdpkit.compiled_random`` seeded by one draw of the caller's Generator per call. The observation is
 ``observe``'s array, or the step's discrete key when the model has no ``observe``.
 """
 
@@ -53,13 +54,17 @@ class KernelPOMDP(POMDP):
                                  np.asarray(model.to_vector(next_state), dtype=float))
 
     def step(self, state: Any, action: Any, rng: np.random.Generator) -> Step:
-        """One step through the kernels: ``step`` for the next state and reward, ``observe`` for the observation."""
+        """One step through the kernels: ``step`` for the next state and reward, ``observe`` for the observation,
+        both drawing from one stream seeded by one draw of ``rng``."""
+        from .compiled_random import stream_from  # numba: imported only when a kernel runs
+
         model = self._kernels()
         vector = np.asarray(model.to_vector(state), dtype=float)
         out = np.empty_like(vector)
         index = _index(model.actions, action)
-        reward, key = model.step(vector, index, rng, model.data, out)
-        observation = model.observe(out, index, rng, model.data) if model.observe is not None else int(key)
+        stream = stream_from(rng)
+        reward, key = model.step(vector, index, stream, model.data, out)
+        observation = model.observe(out, index, stream, model.data) if model.observe is not None else int(key)
         return Step(model.from_vector(out), observation, float(reward))
 
 
@@ -71,7 +76,10 @@ class KernelObservation(Distribution):
         self.model, self.action_index, self.next_vector = model, action_index, next_vector
 
     def sample(self, rng: np.random.Generator) -> np.ndarray:
-        return self.model.observe(self.next_vector, self.action_index, rng, self.model.data)
+        """An observation drawn by ``observe``, from a stream seeded by one draw of ``rng``."""
+        from .compiled_random import stream_from
+
+        return self.model.observe(self.next_vector, self.action_index, stream_from(rng), self.model.data)
 
     def pdf(self, value: Any) -> float:
         observation = np.atleast_1d(np.asarray(value, dtype=float))

@@ -14,6 +14,7 @@ import numpy as np
 
 from pomdpkit import Categorical, Deterministic, Particles, Uniform
 from pomdpkit.compiled import CONTINUOUS
+from pomdpkit.compiled_random import standard_normal
 
 LIGHT, MIN_NOISE, GOAL_REWARD, MISS_PENALTY, MOVE_COST = range(5)  # indices of data[0]
 STOP_KEY = 0  # the observation after stopping is always 0.0: one key
@@ -31,29 +32,29 @@ def _move(state, action_index, data, out):
 
 
 @numba.njit(cache=True)
-def light_dark_step(state, action_index, rng, data, out):
+def light_dark_step(state, action_index, stream, data, out):
     """``CompiledModel.step``; ``data`` = ([light, min_noise, goal reward, miss penalty, move cost], moves)."""
     reward = _move(state, action_index, data, out)
     if out[1] != 0.0:
         return reward, STOP_KEY
-    rng.standard_normal()  # the noisy position, drawn as the Python step draws it; continuous, so no key
+    standard_normal(stream)  # the noisy position, drawn as the Python step draws it; continuous, so no key
     return reward, CONTINUOUS
 
 
 @numba.njit(cache=True)
-def light_dark_move(state, action_index, rng, data, out):
+def light_dark_move(state, action_index, stream, data, out):
     """``CompiledModel.rollout_step``: the move and its reward, no observation drawn."""
     return _move(state, action_index, data, out), CONTINUOUS
 
 
 @numba.njit(cache=True)
-def light_dark_observe(next_state, action_index, rng, data):
+def light_dark_observe(next_state, action_index, stream, data):
     """``CompiledModel.observe``: the position with noise N(0, (|s - light| + min_noise)^2); [0] once ended."""
     if next_state[1] != 0.0:
         return np.zeros(1)
     parameters = data[0]
     std = abs(next_state[0] - parameters[LIGHT]) + parameters[MIN_NOISE]
-    return np.array([next_state[0] + std * rng.standard_normal()])
+    return np.array([next_state[0] + std * standard_normal(stream)])
 
 
 @numba.njit(cache=True)
@@ -74,7 +75,7 @@ def light_dark_is_terminal(state, data):
 
 
 @numba.njit(cache=True)
-def table_leaf(state, depth, rng, data):
+def table_leaf(state, depth, stream, data):
     """``CompiledLeaf.estimate``: the MDP value of the position from a table over -reach..reach; 0 once ended."""
     if state[1] != 0.0:
         return 0.0

@@ -145,6 +145,15 @@ class DESPOTPlanner(OnlinePlanner):
         return CompiledScenarios(model, leaf if not isinstance(leaf, str) else (LEAF_CONSTANT, 0.0, None, ()),
                                  index)
 
+    def _draws(self) -> Any:
+        """The random source of one search: the planner's Generator in Python, a stream seeded by one draw of it
+        for the compiled kernels (``pomdpkit.compiled``)."""
+        if self.backend != "numba":
+            return self.rng
+        from pomdpkit.compiled_random import stream_from
+
+        return stream_from(self.rng)
+
     def _search(self, belief: Any, queries: int, deadline: float | None):
         s, (start, run) = self.solver, self._kernels
         roots = self.scenarios.roots(belief, s.scenarios, self.rng)
@@ -154,13 +163,14 @@ class DESPOTPlanner(OnlinePlanner):
         tree.states[:len(roots)] = roots
         arguments = self.scenarios.arguments()
         here, there = np.empty(roots.shape[1]), np.empty(roots.shape[1])
-        while not start(len(roots), tree.as_tuple(), *arguments, self._bounds, self._config, self.rng, here, there):
+        draws = self._draws()
+        while not start(len(roots), tree.as_tuple(), *arguments, self._bounds, self._config, draws, here, there):
             tree.grow()
             tree.states[:len(roots)] = roots
         trials, batch, began = 0, 1 if deadline is not None else _BATCH, time.perf_counter()
         while trials < queries:
             done, status = run(min(batch, queries - trials), tree.as_tuple(), *arguments, self._bounds,
-                               self._config, self.rng, here, there)
+                               self._config, draws, here, there)
             trials += int(done)
             now = time.perf_counter()
             if status == CLOSED or (deadline is not None and now > deadline):

@@ -51,7 +51,9 @@ _CLOSED = 1e-6
 
 def build(jit, random_rollout):
     """The tree's functions, each decorated by ``jit`` (``numba.njit`` or the identity); ``random_rollout`` is the
-    engine's compiled random rollout (None in Python, where the default policy is always an estimator)."""
+    engine's compiled random rollout (None in Python, where the default policy is always an estimator). Their
+    ``rng`` is what the model's functions draw from: a Generator in Python, a ``pomdpkit.compiled_random``
+    stream compiled."""
 
     @jit
     def particle_value(state, steps, rollout_step, is_terminal, data, estimate, leaf_data, config, rng, here, there):

@@ -8,6 +8,8 @@ from pomdpkit.problems.light_dark import TERMINAL, LightDark1D
 
 pytest.importorskip("numba")
 
+from pomdpkit.compiled_random import seeded_stream  # noqa: E402 (needs numba)
+
 
 @pytest.mark.parametrize("position", [-30, -1, 0, 1, 10, 25])
 def test_kernels_agree_with_the_python_step(position):
@@ -16,7 +18,7 @@ def test_kernels_agree_with_the_python_step(position):
     out = np.empty(2)
     for index, action in enumerate(problem.actions()):
         step = problem.step(position, action, np.random.default_rng(0))
-        reward, key = model.step(np.array([float(position), 0.0]), index, np.random.default_rng(0), model.data, out)
+        reward, key = model.step(np.array([float(position), 0.0]), index, seeded_stream(0), model.data, out)
         assert model.from_vector(out) == step.next_state and reward == step.reward
         assert key == (0 if step.next_state == TERMINAL else CONTINUOUS)
         rollout_reward, _ = model.rollout_step(np.array([float(position), 0.0]), index, None, model.data, out)

@@ -16,6 +16,7 @@ from numba import njit
 import pomdpkit
 from pomdpkit import Deterministic, KernelPOMDP
 from pomdpkit.compiled import CompiledLeaf, CompiledModel
+from pomdpkit.compiled_random import stream_from
 from pomdpkit.problems.intersection import TJunction, paper_planner, pomcpow_planner
 from pomdpkit.problems.intersection.policies.rollouts import TTCRolloutEstimator
 from pomdpkit.problems.tiger import Tiger
@@ -25,7 +26,7 @@ GOAL, STEP_COST, GOAL_REWARD = 4.0, -1.0, 10.0
 
 
 @njit(cache=True)
-def corridor_step(state, action_index, rng, data, out):
+def corridor_step(state, action_index, stream, data, out):
     """Walk along a line: action 0 steps back, action 1 forward; the goal at +4 ends the walk."""
     out[0], out[1] = state[0] + (1.0 if action_index == 1 else -1.0), state[1]
     reward = STEP_COST
@@ -36,7 +37,7 @@ def corridor_step(state, action_index, rng, data, out):
 
 
 @njit(cache=True)
-def corridor_observe(next_state, action_index, rng, data):
+def corridor_observe(next_state, action_index, stream, data):
     return np.array([next_state[0]])  # the position, exactly
 
 
@@ -51,7 +52,7 @@ def corridor_is_terminal(state, data):
 
 
 @njit(cache=True)
-def corridor_leaf(state, depth, rng, data):
+def corridor_leaf(state, depth, stream, data):
     return data[0][0] * (GOAL - state[0])  # a deterministic heuristic: the same in both backends
 
 
@@ -238,8 +239,8 @@ def test_tjunction_observation_kernels_agree_with_its_sensor(tjunction):
     problem, belief = tjunction
     model = problem.compiled_model()
     state = model.sample_states(belief, 1, np.random.default_rng(0))[0]
-    rng = np.random.default_rng(1)
-    draws = np.array([model.observe(state, 0, rng, model.data) for _ in range(4000)])
+    stream = stream_from(np.random.default_rng(1))
+    draws = np.array([model.observe(state, 0, stream, model.data) for _ in range(4000)])
     seen = draws[0, 0::4] != 0
     assert seen.any()
     xs = draws[:, 1::4][:, seen]

@@ -208,6 +208,8 @@ def test_compiled_step_noise_has_the_model_covariance_and_modes_switch_with_p(sw
     """The compiled model's step (its noise from ``pomdpkit.compiled_random``) against the same model as above:
     mode switching within 4 standard errors, the full process-noise covariance of each mode within 10 % of
     sqrt(Q_ii Q_jj) per entry (about 4.5 standard errors at the smallest sample, 4000 cars)."""
+    from pomdpkit.compiled_random import stream_from
+
     p = TJunction(switching=switching)
     model = p.compiled_model()
     rng = np.random.default_rng(3)
@@ -217,7 +219,7 @@ def test_compiled_step_noise_has_the_model_covariance_and_modes_switch_with_p(sw
     for mode, name in ((0, "CV"), (1, "CA")):
         state = scene(ego_s=0.0, cars=cars, modes=np.full(n, mode))
         out = np.empty_like(state.vector)
-        model.step(state.vector, 2, rng, model.data, out)
+        model.step(state.vector, 2, stream_from(rng), model.data, out)
         nxt = TJunctionState(out, state.ids)
         expected = p.motion.switching[mode, 0]
         assert abs(np.mean(nxt.modes == 0) - expected) <= 4 * math.sqrt(expected * (1 - expected) / n), name

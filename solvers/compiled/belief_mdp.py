@@ -16,6 +16,7 @@ import numba
 import numpy as np
 
 from pomdpkit.compiled import CONTINUOUS, CompiledLeaf, CompiledModel
+from pomdpkit.compiled_random import integers, uniform
 
 _BUILT: dict = {}
 
@@ -54,7 +55,7 @@ def _build(model: CompiledModel, m: int, size: int, leaf: CompiledLeaf | None, g
     n_actions = len(model.actions)
 
     @numba.njit
-    def step(belief, action_index, rng, data, out):
+    def step(belief, action_index, stream, data, out):
         rewards = np.zeros(m)
         for i in range(m):
             here = belief[m + i * size:m + (i + 1) * size]
@@ -62,9 +63,9 @@ def _build(model: CompiledModel, m: int, size: int, leaf: CompiledLeaf | None, g
             if base_terminal(here, data):
                 there[:] = here
             else:
-                rewards[i], _ = base_step(here, action_index, rng, data, there)
-        j = _draw_particle(belief, m, rng)
-        observation = observe(out[m + j * size:m + (j + 1) * size], action_index, rng, data)
+                rewards[i], _ = base_step(here, action_index, stream, data, there)
+        j = _draw_particle(belief, m, stream)
+        observation = observe(out[m + j * size:m + (j + 1) * size], action_index, stream, data)
         total, reward = 0.0, 0.0
         for i in range(m):
             reward += belief[i] * rewards[i]
@@ -87,15 +88,15 @@ def _build(model: CompiledModel, m: int, size: int, leaf: CompiledLeaf | None, g
 
     if leaf is None:
         @numba.njit
-        def estimate(belief, depth, rng, data):
-            i = _draw_particle(belief, m, rng)
+        def estimate(belief, depth, stream, data):
+            i = _draw_particle(belief, m, stream)
             here = belief[m + i * size:m + (i + 1) * size].copy()
             there = np.empty(size)
             total, weight = 0.0, 1.0
             for _ in range(depth):
                 if base_terminal(here, data[0]):
                     break
-                reward, _ = rollout_step(here, int(rng.random() * n_actions), rng, data[0], there)
+                reward, _ = rollout_step(here, integers(stream, n_actions), stream, data[0], there)
                 total += weight * reward
                 weight *= gamma
                 here, there = there, here
@@ -104,15 +105,15 @@ def _build(model: CompiledModel, m: int, size: int, leaf: CompiledLeaf | None, g
         base_estimate = leaf.estimate
 
         @numba.njit
-        def estimate(belief, depth, rng, data):
-            i = _draw_particle(belief, m, rng)
-            return base_estimate(belief[m + i * size:m + (i + 1) * size], depth, rng, data[1])
+        def estimate(belief, depth, stream, data):
+            i = _draw_particle(belief, m, stream)
+            return base_estimate(belief[m + i * size:m + (i + 1) * size], depth, stream, data[1])
     return step, is_terminal, estimate
 
 
 @numba.njit(cache=True)
-def _draw_particle(belief, m, rng):
-    target, i = rng.random(), 0
+def _draw_particle(belief, m, stream):
+    target, i = uniform(stream), 0
     while i < m - 1 and target >= belief[i]:
         target -= belief[i]
         i += 1

@@ -16,10 +16,12 @@ in proportion to its arrivals from one of its states. The return is then backed 
   that produced the observation itself) and goes on from a state drawn by weight, with its reward.
 
 Leaves: a constant, a uniformly random rollout over the model's own ``step`` (the default, so every problem with a
-compiled model searches compiled), or a compiled estimator (``pomdpkit.compiled.CompiledLeaf``). Everything the
-search needs arrives as arguments: numba compiles one specialization per (model, criterion, leaf) and caches none
-on disk (a cache index of functions taking functions fails once it holds one from a module the current process
-has not imported).
+compiled model searches compiled), or a compiled estimator (``pomdpkit.compiled.CompiledLeaf``). Every random
+draw (the engine's and the kernels') comes from one ``pomdpkit.compiled_random`` stream, the ``stream`` argument.
+Everything the search needs arrives as arguments: numba compiles one specialization per (model, criterion, leaf)
+and caches none on disk (a cache index of functions taking functions fails once it holds one from a module the
+current process has not imported). :func:`bind` fixes the seven kernels of one planner, so a call from Python
+types only arrays.
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ import math
 
 import numba
 import numpy as np
+
+from pomdpkit.compiled_random import integers, uniform
 
 # config: the float64 vector of the search's settings
 DEPTH, GAMMA, K_O, ALPHA_O, INIT_N, INIT_Q, LEAF_KIND, LEAF_VALUE, EXPAND, N_ACTIONS, WEIGHTED = range(11)
@@ -45,14 +49,32 @@ def config(depth: int, gamma: float, n_actions: int, k_o: float = math.inf, alph
     return values
 
 
+_BOUND: dict = {}
+
+
+def bind(step, rollout_step, is_terminal, observe, log_likelihood, select, estimate):
+    """:func:`search` with its seven kernels fixed (compiled once per process and set of kernels):
+    ``bound(model_data, select_params, leaf_data, stream, roots, first_root, queries, tree, config)``. numba types
+    every argument of every call from Python, ~2 us for each function argument: ~30 us a decision unbound."""
+    key = (step, rollout_step, is_terminal, observe, log_likelihood, select, estimate)
+    if key not in _BOUND:
+        @numba.njit
+        def bound(model_data, select_params, leaf_data, stream, roots, first_root, queries, tree, config):
+            return search(step, rollout_step, is_terminal, observe, log_likelihood, model_data, select,
+                          select_params, estimate, leaf_data, stream, roots, first_root, queries, tree, config)
+
+        _BOUND[key] = bound
+    return _BOUND[key]
+
+
 @numba.njit(cache=True)
-def no_estimate(state, depth, rng, data):
+def no_estimate(state, depth, stream, data):
     """The ``estimate`` argument when the leaf is a constant or a random rollout (never called)."""
     return 0.0
 
 
 @numba.njit(cache=True)
-def no_observe(next_state, action_index, rng, data):
+def no_observe(next_state, action_index, stream, data):
     """The ``observe`` argument when the search is not weighted (never called)."""
     return np.zeros(1)
 
@@ -64,33 +86,38 @@ def no_log_likelihood(observation, action_index, next_state, data):
 
 
 @numba.njit(cache=True)
-def _draw_by_weight(h, rng, h_head, h_count, h_weight, p_next, p_weight):
+def _draw_by_weight(h, stream, h_head, h_count, h_weight, p_next, p_weight):
     """A particle of node ``h`` drawn in proportion to its weight (uniformly when every weight is 0)."""
     p = h_head[h]
     if h_weight[h] > 0.0:
-        target = rng.random() * h_weight[h]
+        target = uniform(stream) * h_weight[h]
         while p_next[p] >= 0 and target >= p_weight[p]:
             target -= p_weight[p]
             p = p_next[p]
         return p
-    for _ in range(int(rng.random() * h_count[h])):
+    for _ in range(integers(stream, h_count[h])):
         p = p_next[p]
     return p
 
 
-@numba.njit(cache=False)  # takes functions: cached, its index would fail as the engine's does (module docstring)
-def random_rollout(step, is_terminal, data, state, steps, n_actions, gamma, rng, here, there):
+@numba.njit(cache=False)  # takes functions: not cached (module docstring)
+def random_rollout(step, is_terminal, data, state, steps, n_actions, gamma, stream, here, there):
     """Discounted return of uniformly random actions from ``state`` for at most ``steps`` steps or until terminal;
-    ``here`` and ``there`` are two state buffers, swapped each step (no allocation)."""
+    ``here`` and ``there`` are two state buffers that the steps alternate between (no allocation)."""
+    # two steps per pass, rather than swapping the buffers' names: a swap costs four reference counts per step
     here[:] = state
-    total, weight = 0.0, 1.0
-    for _ in range(steps):
-        if is_terminal(here, data):
-            break
-        reward, _ = step(here, int(rng.random() * n_actions), rng, data, there)
+    total, weight, k = 0.0, 1.0, 0
+    while k < steps and not is_terminal(here, data):
+        reward, _ = step(here, integers(stream, n_actions), stream, data, there)
         total += weight * reward
         weight *= gamma
-        here, there = there, here
+        k += 1
+        if k == steps or is_terminal(there, data):
+            break
+        reward, _ = step(there, integers(stream, n_actions), stream, data, here)
+        total += weight * reward
+        weight *= gamma
+        k += 1
     return total
 
 
@@ -131,7 +158,7 @@ def _new_history(parent, key, depth, n_actions, init_n, init_q, h_visits, h_arri
 
 @numba.njit(cache=False)
 def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data, select, select_params, estimate,
-           leaf_data, rng, roots, first_root, queries, tree, config):
+           leaf_data, stream, roots, first_root, queries, tree, config):
     """Run up to ``queries`` simulations from root node 0, simulation i starting from ``roots[first_root + i]``
     ((count, L) states); stop early when a simulation might not fit in the arrays (``tree``: the tuple of
     ``VectorTree.kernel_arrays``, updated in place). Returns (simulations run, deepest tree depth reached)."""
@@ -160,9 +187,9 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
             d += 1
             if not widening or a_children[chosen] < k_o * (a_visits[chosen] + 1) ** alpha_o:
                 p = used[1]  # the next free particle: the step writes the next state straight into it
-                reward, key = step(state, chosen - first, rng, model_data, p_state[p])
-                rewards[d - 1] = reward
                 next_state = p_state[p]
+                reward, key = step(state, chosen - first, stream, model_data, next_state)
+                rewards[d - 1] = reward
                 child = -1
                 if expand and key >= 0:  # a discrete observation: an existing child may hold it already
                     node = a_first_child[chosen]
@@ -183,12 +210,12 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
                     h_count[child] += 1
                     p_weight[p] = 1.0  # it produced the node's observation: a draw from the node's posterior
                     if weighted and is_new:
-                        h_observation[child, :] = observe(next_state, chosen - first, rng, model_data)
+                        h_observation[child, :] = observe(next_state, chosen - first, stream, model_data)
                         p_weight[p] = math.exp(log_likelihood(h_observation[child], chosen - first, next_state,
                                                               model_data))
                     h_weight[child] += p_weight[p]
                     if weighted and not is_new:
-                        p = _draw_by_weight(child, rng, h_head, h_count, h_weight, p_next, p_weight)
+                        p = _draw_by_weight(child, stream, h_head, h_count, h_weight, p_next, p_weight)
                         next_state = p_state[p]
                         rewards[d - 1] = p_reward[p]
                 if is_new:
@@ -197,23 +224,36 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
                         a_arrivals[chosen] += 1
                     if d < depth and not is_terminal(next_state, model_data):
                         if leaf_kind == LEAF_RANDOM:
-                            value = random_rollout(rollout_step, is_terminal, model_data, next_state, depth - d,
-                                                   n_actions, gamma, rng, here, there)
+                            # random_rollout's loop, written out: a call would count a reference to each of
+                            # its arrays in and out, once per simulation (~0.1 us, a sixth of a Tiger query)
+                            here[:] = next_state
+                            value, weight, k = 0.0, 1.0, 0
+                            while k < depth - d and not is_terminal(here, model_data):
+                                reward, _ = rollout_step(here, integers(stream, n_actions), stream, model_data, there)
+                                value += weight * reward
+                                weight *= gamma
+                                k += 1
+                                if k == depth - d or is_terminal(there, model_data):
+                                    break
+                                reward, _ = rollout_step(there, integers(stream, n_actions), stream, model_data, here)
+                                value += weight * reward
+                                weight *= gamma
+                                k += 1
                         elif leaf_kind == LEAF_ESTIMATE:
-                            value = estimate(next_state, depth - d, rng, leaf_data)
+                            value = estimate(next_state, depth - d, stream, leaf_data)
                         else:
                             value = leaf_value
                     break
             else:
                 # at the widening limit: revisit a child in proportion to its arrivals, from one of its states
-                target = int(rng.random() * a_arrivals[chosen])
+                target = integers(stream, a_arrivals[chosen])
                 child = a_first_child[chosen]
                 while target >= h_arrivals[child]:
                     target -= h_arrivals[child]
                     child = h_sibling[child]
                 if weighted:  # POMCPOW: a fresh state joins the child, weighted by its observation's likelihood
                     p = used[1]
-                    reward, _ = step(state, chosen - first, rng, model_data, p_state[p])
+                    reward, _ = step(state, chosen - first, stream, model_data, p_state[p])
                     used[1] += 1
                     p_reward[p], p_next[p] = reward, h_head[child]
                     p_weight[p] = math.exp(log_likelihood(h_observation[child], chosen - first, p_state[p],
@@ -221,10 +261,10 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
                     h_head[child] = p
                     h_count[child] += 1
                     h_weight[child] += p_weight[p]
-                    p = _draw_by_weight(child, rng, h_head, h_count, h_weight, p_next, p_weight)
+                    p = _draw_by_weight(child, stream, h_head, h_count, h_weight, p_next, p_weight)
                 else:
                     p = h_head[child]
-                    for _ in range(int(rng.random() * h_count[child])):
+                    for _ in range(integers(stream, h_count[child])):
                         p = p_next[p]
                 next_state = p_state[p]
                 rewards[d - 1] = p_reward[p]

@@ -17,6 +17,7 @@ import numpy as np
 
 from pomdpkit import POMDP
 from pomdpkit.compiled import CompiledModel
+from pomdpkit.compiled_random import seeded_stream, stream_from
 
 from ..backend import CompiledParts
 from ..export import TreeView
@@ -54,7 +55,10 @@ class CompiledPlanner(OnlinePlanner):
         else:
             self._observe, self._log_likelihood = engine.no_observe, engine.no_log_likelihood
         self._observation_size = 1
-        self._rollout_step = model.rollout_step if (model := self.model).rollout_step is not None else model.step
+        model = self.model
+        rollout_step = model.rollout_step if model.rollout_step is not None else model.step
+        self._kernel = engine.bind(model.step, rollout_step, model.is_terminal, self._observe, self._log_likelihood,
+                                   self._select, self._estimate)
         self._tree: VectorTree | None = None
         self._spare: VectorTree | None = None  # a finished search's tree, whose arrays the next fresh tree reuses
         # a simulation keeps one particle per tree step: the room a new or kept tree gets for each, from the last
@@ -106,6 +110,7 @@ class CompiledPlanner(OnlinePlanner):
         self._tree, self._kept_for = None, None
         kept_particles = tree.particles(0) if reused and self.shape.root_states == "particles" else None
         chunk = min(queries if deadline is None else _BATCH, _CHUNK)
+        stream = stream_from(self.rng)  # every kernel's draws in this search, after the root states' below
         done, max_depth = 0, 0
         while done < queries:
             count = min(chunk, queries - done)
@@ -115,17 +120,14 @@ class CompiledPlanner(OnlinePlanner):
                 roots = self._draw_roots(belief, count)
             if tree is None:
                 if self.shape.weighted:  # the size of an observation vector, from one probe
-                    probe = model.observe(roots[0], 0, np.random.default_rng(0), model.data)
+                    probe = model.observe(roots[0], 0, seeded_stream(0), model.data)
                     self._observation_size = int(np.asarray(probe).shape[0])
                 tree = self._fresh_tree(roots.shape[1], min(queries, _ROOM))
             used = 0
             while used < count:
                 wanted = count - used
-                ran, reached = engine.search(
-                    model.step, self._rollout_step, model.is_terminal, self._observe, self._log_likelihood,
-                    model.data, self._select,
-                    self._select_params, self._estimate, self._leaf_data, self.rng, roots, used, wanted,
-                    tree.kernel_arrays(), self._config)
+                ran, reached = self._kernel(model.data, self._select_params, self._leaf_data, stream, roots, used,
+                                            wanted, tree.kernel_arrays(), self._config)
                 used, done, max_depth = used + int(ran), done + int(ran), max(max_depth, int(reached))
                 if ran < wanted:  # the arrays are full: make room for this chunk's remaining simulations
                     tree.grow(histories=wanted - ran + 1, particles=wanted - ran + s.depth + 2)

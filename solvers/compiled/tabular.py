@@ -14,6 +14,7 @@ import numpy as np
 
 from pomdpkit import Categorical, Deterministic, Particles
 from pomdpkit.compiled import CompiledModel
+from pomdpkit.compiled_random import uniform
 
 from ..tabular import TabularModel
 
@@ -31,21 +32,21 @@ def _draw(start, cumulative, row, u):
 
 
 @numba.njit(cache=True)
-def tabular_step(state, action, rng, data, out):
+def tabular_step(state, action, stream, data, out):
     """``CompiledModel.step`` of the tables; ``data`` = (t_start, t_next, t_cumulative, t_reward, o_start,
     o_value, o_cumulative, terminal, [states, actions])."""
     # data[i] rather than unpacking the tuple: unpacking takes a reference to every array, at every step
     n_states, n_actions = data[8][0], data[8][1]  # stored: an integer division per step costs ~10 ns
-    k = _draw(data[0], data[2], int(state[0]) * n_actions + action, rng.random())
+    k = _draw(data[0], data[2], int(state[0]) * n_actions + action, uniform(stream))
     next_state = data[1][k]
     out[0] = next_state
-    return data[3][k], data[5][_draw(data[4], data[6], action * n_states + next_state, rng.random())]
+    return data[3][k], data[5][_draw(data[4], data[6], action * n_states + next_state, uniform(stream))]
 
 
 @numba.njit(cache=True)
-def tabular_transition(state, action, rng, data, out):
+def tabular_transition(state, action, stream, data, out):
     """``CompiledModel.rollout_step`` of the tables: :func:`tabular_step` without drawing the observation."""
-    k = _draw(data[0], data[2], int(state[0]) * data[8][1] + action, rng.random())
+    k = _draw(data[0], data[2], int(state[0]) * data[8][1] + action, uniform(stream))
     out[0] = data[1][k]
     return data[3][k], -1
 

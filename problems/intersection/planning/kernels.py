@@ -7,9 +7,9 @@ These are the loops of ``reference.py`` (the readable definition; the tests chec
 the rollout policies' kernels, which step this model, are ``policies/kernels.py``. Noise comes in as arrays of
 standard normals (layout in ``state.py``) that the caller draws from its ``numpy.random.Generator``: handing a
 Generator itself to a numba function costs ~25 us per call, one numpy draw ~1-2 us. The compiled model's kernels
-(the end of this module), called from inside the compiled search, draw their noise themselves: from a
-``pomdpkit.compiled_random`` stream seeded by one draw of the search's Generator, and only the numbers a
-transition reads (:func:`draw_noise`). numba's disk cache keys each kernel on this file only: after editing
+(the end of this module), called from inside the compiled search, draw their noise themselves: from the
+``pomdpkit.compiled_random`` stream the search hands them, and only the numbers a transition reads
+(:func:`draw_noise`). numba's disk cache keys each kernel on this file only: after editing
 ``pomdpkit/compiled_random.py`` (inlined here), delete this package's ``__pycache__/*.nbi`` and ``*.nbc``, or the
 kernels keep the old draws; after editing this file, delete those of ``policies/`` too (they inline these).
 
@@ -317,14 +317,14 @@ def draw_noise(state, steps, stream, model):
 
 
 @njit(cache=True)
-def search_step(state, action_index, rng, data, out):
-    """``CompiledModel.step``: the transition with its noise drawn from ``rng``, written into ``out``; ``data`` =
+def search_step(state, action_index, stream, data, out):
+    """``CompiledModel.step``: the transition with its noise drawn from ``stream``, written into ``out``; ``data`` =
     (model vector,). The observation key is -1 (continuous) while a car is in sensor range (its position is
     observed with noise), else 0: the ego alone is observed, exactly, so such observations from one history are
     all equal."""
     model = data[0]
     n = (state.shape[0] - HEADER) // CAR_FIELDS
-    reward = transition_into(state, action_index, draw_noise(state, 1, new_stream(rng), model)[0], model, out)
+    reward = transition_into(state, action_index, draw_noise(state, 1, stream, model)[0], model, out)
     key = 0
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
@@ -335,13 +335,12 @@ def search_step(state, action_index, rng, data, out):
 
 
 @njit(cache=True)
-def search_observe(next_state, action_index, rng, data):
+def search_observe(next_state, action_index, stream, data):
     """``CompiledModel.observe``: per car [in sensor range (1 or 0), z_x, z_y, z_v] (4 n,), the position and speed
     with the sensor's noise (the exact heading, a function of the velocity, is left out)."""
     model = data[0]
     n = (next_state.shape[0] - HEADER) // CAR_FIELDS
     out = np.zeros(4 * n)
-    stream = new_stream(rng)
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         x, vx, y, vy = next_state[base], next_state[base + 1], next_state[base + 3], next_state[base + 4]

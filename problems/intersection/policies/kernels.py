@@ -18,8 +18,6 @@ import math
 import numpy as np
 from numba import njit
 
-from pomdpkit.compiled_random import new_stream
-
 from ..planning.kernels import (
     ACCELERATION_VALUES,
     ACTION_COSTS,
@@ -243,17 +241,17 @@ def yielding_rollout(state, depth, noise, model, policy):
 
 
 @njit(cache=True)
-def ttc_leaf(state, depth, rng, data):
+def ttc_leaf(state, depth, stream, data):
     """``CompiledLeaf.estimate`` of the TTC rollout; ``data`` = (model vector, policy vector)."""
-    return ttc_rollout(state, depth, draw_noise(state, depth, new_stream(rng), data[0]), data[0], data[1])
+    return ttc_rollout(state, depth, draw_noise(state, depth, stream, data[0]), data[0], data[1])
 
 
 @njit(cache=True)
-def yielding_leaf(state, depth, rng, data):
+def yielding_leaf(state, depth, stream, data):
     """``CompiledLeaf.estimate`` of the yielding rollout for min(depth, rollout steps) steps plus its tail;
     ``data`` = (model vector, yielding vector, [rollout steps])."""
     steps = min(depth, int(data[2][0]))
-    return yielding_rollout(state, steps, draw_noise(state, steps, new_stream(rng), data[0]), data[0],
+    return yielding_rollout(state, steps, draw_noise(state, steps, stream, data[0]), data[0],
                             data[1])
 
 
