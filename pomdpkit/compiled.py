@@ -81,7 +81,8 @@ class CompiledModel:
     """A generative model as compiled functions on state vectors of shape (L,), float64.
 
     - ``step(state, action_index, stream, data, out) -> (reward, observation_key)``: one sampled step, its random
-      numbers drawn from ``stream`` (see the module docstring), the next state written into ``out`` (shape (L,), never the same array as ``state``; ``state`` itself must not be written).
+      numbers drawn from ``stream`` (see the module docstring), the next state written into ``out`` (shape
+      (L,), never the same array as ``state``; ``state`` itself must not be written).
       ``observation_key`` (int) is :data:`CONTINUOUS` for a continuous observation, else a number >= 0 that two
       observations from the same history and action share exactly when they are equal.
     - ``is_terminal(state, data) -> bool``.
