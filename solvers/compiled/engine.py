@@ -172,14 +172,18 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
     path_h = np.empty(depth, np.int64)
     path_a = np.empty(depth, np.int64)
     rewards = np.empty(depth)
-    here, there = np.empty(roots.shape[1]), np.empty(roots.shape[1])
+    size = roots.shape[1]
+    # the current state lives in the buffer ``here``, copied in element by element: a view (roots[i], p_state[p])
+    # kept across steps costs a reference count in and out per step
+    here, there = np.empty(size), np.empty(size)
     done, max_depth = 0, 0
     while done < queries:
         if used[0] + 1 > h_visits.shape[0] or used[1] + depth + 1 > p_reward.shape[0]:
             break
-        state = roots[first_root + done]
+        for j in range(size):
+            here[j] = roots[first_root + done, j]
         h, d, value = 0, 0, 0.0
-        while d < depth and not is_terminal(state, model_data):
+        while d < depth and not is_terminal(here, model_data):
             first = h * n_actions
             chosen = select(h, first, n_actions, h_visits, h_low, h_high, a_visits, a_value, select_params)
             path_h[d] = h
@@ -187,8 +191,7 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
             d += 1
             if not widening or a_children[chosen] < k_o * (a_visits[chosen] + 1) ** alpha_o:
                 p = used[1]  # the next free particle: the step writes the next state straight into it
-                next_state = p_state[p]
-                reward, key = step(state, chosen - first, stream, model_data, next_state)
+                reward, key = step(here, chosen - first, stream, model_data, p_state[p])
                 rewards[d - 1] = reward
                 child = -1
                 if expand and key >= 0:  # a discrete observation: an existing child may hold it already
@@ -210,23 +213,23 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
                     h_count[child] += 1
                     p_weight[p] = 1.0  # it produced the node's observation: a draw from the node's posterior
                     if weighted and is_new:
-                        h_observation[child, :] = observe(next_state, chosen - first, stream, model_data)
-                        p_weight[p] = math.exp(log_likelihood(h_observation[child], chosen - first, next_state,
+                        h_observation[child, :] = observe(p_state[p], chosen - first, stream, model_data)
+                        p_weight[p] = math.exp(log_likelihood(h_observation[child], chosen - first, p_state[p],
                                                               model_data))
                     h_weight[child] += p_weight[p]
                     if weighted and not is_new:
                         p = _draw_by_weight(child, stream, h_head, h_count, h_weight, p_next, p_weight)
-                        next_state = p_state[p]
                         rewards[d - 1] = p_reward[p]
+                for j in range(size):
+                    here[j] = p_state[p, j]
                 if is_new:
                     if expand:
                         h_arrivals[child] = 1
                         a_arrivals[chosen] += 1
-                    if d < depth and not is_terminal(next_state, model_data):
+                    if d < depth and not is_terminal(here, model_data):
                         if leaf_kind == LEAF_RANDOM:
                             # random_rollout's loop, written out: a call would count a reference to each of
                             # its arrays in and out, once per simulation (~0.1 us, a sixth of a Tiger query)
-                            here[:] = next_state
                             value, weight, k = 0.0, 1.0, 0
                             while k < depth - d and not is_terminal(here, model_data):
                                 reward, _ = rollout_step(here, integers(stream, n_actions), stream, model_data, there)
@@ -240,7 +243,7 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
                                 weight *= gamma
                                 k += 1
                         elif leaf_kind == LEAF_ESTIMATE:
-                            value = estimate(next_state, depth - d, stream, leaf_data)
+                            value = estimate(here, depth - d, stream, leaf_data)
                         else:
                             value = leaf_value
                     break
@@ -253,7 +256,7 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
                     child = h_sibling[child]
                 if weighted:  # POMCPOW: a fresh state joins the child, weighted by its observation's likelihood
                     p = used[1]
-                    reward, _ = step(state, chosen - first, stream, model_data, p_state[p])
+                    reward, _ = step(here, chosen - first, stream, model_data, p_state[p])
                     used[1] += 1
                     p_reward[p], p_next[p] = reward, h_head[child]
                     p_weight[p] = math.exp(log_likelihood(h_observation[child], chosen - first, p_state[p],
@@ -266,11 +269,12 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
                     p = h_head[child]
                     for _ in range(integers(stream, h_count[child])):
                         p = p_next[p]
-                next_state = p_state[p]
+                for j in range(size):
+                    here[j] = p_state[p, j]
                 rewards[d - 1] = p_reward[p]
             h_arrivals[child] += 1
             a_arrivals[chosen] += 1
-            state, h = next_state, child
+            h = child
         backup(path_h, path_a, rewards, d, value, gamma, h_visits, h_low, h_high, a_visits, a_value)
         if d > max_depth:
             max_depth = d
