@@ -1,9 +1,9 @@
 """Fast random numbers inside compiled (numba) kernels, every one derived from the caller's numpy Generator.
 
 numba runs a ``numpy.random.Generator``'s methods by calling its bit generator through a function pointer: about
-8 ns per uniform and 14.5 ns per standard normal on this project's machine, and typing a Generator argument costs
-~25 us per call from Python. The compiled search therefore takes ONE integer (63 bits) from the caller's
-Generator per search and expands it into a *stream*: the 4-word state (uint64 array, shape (4,)) of a
+8 ns per uniform and 14.5 ns per standard normal on this project's machine, and a call from Python types a
+Generator argument in ~7 us (a stream: 0.5 us). The compiled search therefore takes ONE integer (63 bits) from
+the caller's Generator per search and expands it into a *stream*: the 4-word state (uint64 array, shape (4,)) of a
 xoshiro256++ generator (Blackman and Vigna, 2018; seeded with SplitMix64 as its authors recommend), which every
 kernel of the compiled contract (``pomdpkit.compiled``) receives as its ``stream`` argument, and from which
 :func:`uniform`, :func:`integers` and :func:`standard_normal` (the ziggurat method of Marsaglia and Tsang, 2000,

@@ -166,3 +166,50 @@ def test_twenty_million_normals_put_the_right_mass_beyond_r():
     assert abs(beyond / n - expected) < 4 * math.sqrt(expected / n)
     assert abs(total / n) < 4 / math.sqrt(n)
     assert abs(squares / n - 1.0) < 4 * math.sqrt(2 / n)
+
+
+@njit
+def _integer_counts(stream, n, count):
+    """How often each of 0 .. n - 1 came out of ``count`` draws of ``integers(stream, n)``; the last entry counts
+    draws outside the range."""
+    counts = np.zeros(n + 1, np.int64)
+    for _ in range(count):
+        i = cr.integers(stream, n)
+        counts[i if 0 <= i < n else n] += 1
+    return counts
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 1000])
+def test_integers_is_uniform_on_zero_to_n_minus_one(n):
+    count = 200 * n if n > 7 else 140_000
+    counts = _integer_counts(cr.stream_from(np.random.default_rng(n)), n, count)
+    assert counts[n] == 0  # never outside 0 .. n - 1
+    if n > 1:  # chi-square goodness of fit to the uniform distribution, fixed seed
+        assert stats.chisquare(counts[:n]).pvalue > 1e-3
+    # and the test can fail: the classic off-by-one floor(u (n - 1)) never gives n - 1
+    if n > 2:
+        skewed = np.bincount((_uniforms(np.random.default_rng(n), count) * (n - 1)).astype(int), minlength=n)
+        assert stats.chisquare(skewed).pvalue < 1e-6
+
+
+@njit
+def _scaled_top(n):
+    """``integers``' arithmetic at the largest uniform, 1 - 2^-53."""
+    return np.int64((1.0 - 2.0 ** -53) * n)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 2**53))
+def test_integers_never_reaches_n_even_at_the_largest_uniform(n):
+    assert _scaled_top(n) == n - 1
+
+
+def test_stream_from_python_equals_new_stream_inside_numba():
+    a, b = np.random.default_rng(11), np.random.default_rng(11)
+    np.testing.assert_array_equal(cr.stream_from(a), _stream_of(b))
+    assert a.random() == b.random()  # both took exactly one draw
+
+
+@njit
+def _stream_of(rng):
+    return cr.new_stream(rng)

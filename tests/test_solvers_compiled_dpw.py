@@ -251,3 +251,45 @@ def test_tjunction_observation_kernels_agree_with_its_sensor(tjunction):
     flipped = exact.copy()
     flipped[4 * int(np.flatnonzero(seen)[0])] = 0.0
     assert loglik(flipped, 0, state, model.data) == -np.inf
+
+
+@njit(cache=True)
+def _old_step(state, action_index, rng, data, out):  # the contract before streams: a Generator named rng
+    out[:] = state
+    return 0.0, 0
+
+
+@njit(cache=True)
+def _old_leaf(state, depth, rng, data):
+    return 0.0
+
+
+def test_a_kernel_still_taking_rng_is_refused_in_one_line_naming_stream():
+    fields = dict(is_terminal=corridor_is_terminal, data=(), actions=(0.0,), sample_states=_corridor_roots,
+                  from_vector=tuple)
+    for kernel, error in ((dict(step=_old_step), "CompiledModel.step"),
+                          (dict(step=corridor_step, rollout_step=_old_step), "CompiledModel.rollout_step")):
+        with pytest.raises(TypeError) as caught:
+            CompiledModel(**fields, **kernel)
+        message = str(caught.value)
+        assert message.startswith(error) and "\n" not in message
+        assert "rename rng to stream" in message and "pomdpkit.compiled_random" in message
+    with pytest.raises(TypeError, match="CompiledLeaf.estimate: _old_leaf takes rng.*rename rng to stream"):
+        CompiledLeaf(_old_leaf, ())
+    CompiledModel(step=corridor_step, **fields)  # the same model with a stream kernel is accepted
+    CompiledLeaf(corridor_leaf, ())
+
+
+def test_a_search_takes_one_draw_of_the_planners_generator_for_its_stream_and_repeats_with_the_seed():
+    problem = Tiger()
+    planner = POMCPSolver(tree_queries=300, seed=7, backend="numba").solve(problem)
+    belief = planner.updater.initialize(problem.initial_state())
+    _, info = planner.action_info(belief)
+    replica = np.random.default_rng(7)  # what the search drew: one integer for the stream, then the root states
+    replica.integers(0, 2**63 - 1)
+    planner.model.sample_states(belief, 300, replica)
+    assert planner.rng.random() == replica.random()
+    again = POMCPSolver(tree_queries=300, seed=7, backend="numba").solve(problem)
+    assert again.action_info(belief)[1]["actions"] == info["actions"]  # same seed, same tree
+    other = POMCPSolver(tree_queries=300, seed=8, backend="numba").solve(problem)
+    assert other.action_info(belief)[1]["actions"] != info["actions"]

@@ -110,7 +110,7 @@ class CompiledPlanner(OnlinePlanner):
         self._tree, self._kept_for = None, None
         kept_particles = tree.particles(0) if reused and self.shape.root_states == "particles" else None
         chunk = min(queries if deadline is None else _BATCH, _CHUNK)
-        stream = stream_from(self.rng)  # every kernel's draws in this search, after the root states' below
+        stream = stream_from(self.rng)  # one draw of the Generator: every kernel's numbers in this search
         done, max_depth = 0, 0
         while done < queries:
             count = min(chunk, queries - done)
