@@ -103,7 +103,8 @@ def _draw_by_weight(h, stream, h_head, h_count, h_weight, p_next, p_weight):
 @numba.njit(cache=False)  # takes functions: not cached (module docstring)
 def random_rollout(step, is_terminal, data, state, steps, n_actions, gamma, stream, here, there):
     """Discounted return of uniformly random actions from ``state`` for at most ``steps`` steps or until terminal;
-    ``here`` and ``there`` are two state buffers that the steps alternate between (no allocation)."""
+    ``here`` and ``there`` are two state buffers that the steps alternate between (no allocation). AR-DESPOT's
+    default policy; :func:`search` writes the same loop out (why: there)."""
     # two steps per pass, rather than swapping the buffers' names: a swap costs four reference counts per step
     here[:] = state
     total, weight, k = 0.0, 1.0, 0
