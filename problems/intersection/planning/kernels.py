@@ -37,12 +37,12 @@ import numpy as np
 from numba import njit
 from scipy.special import ndtr
 
-from pomdpkit.compiled_random import new_stream, standard_normal, uniform
+from pomdpkit.compiled_random import standard_normal, uniform
 
 from ..reward import ACCELERATIONS
 from ..visibility import SIGHT_BUILDINGS, SIGHT_SIZE, car_seen
-from .sampling import sample_state, sample_state_into, sample_states  # noqa: F401 (the belief's, re-exported)
 from .reaction_kernel import N_REACTION, pack_reaction, react
+from .sampling import sample_state, sample_state_into, sample_states  # noqa: F401 (the belief's, re-exported)
 from .state import (
     CAR_FIELDS,
     COLLIDED,

@@ -8,8 +8,9 @@ One step of ``dt``: (1) the ego moves along its path under the action; (2) each 
 probability ``switching[mode]`` and the car moves under its new mode's linear-Gaussian dynamics; (3) the step
 collides when the ego's footprint overlaps a car's (oriented rectangles, inflated by ``collision_margin``) and
 crosses when the ego reaches the end of its path; (4) reward from ``Reward``; (5) cars within the sensor range
-that the ego sees past the buildings (``visibility.py``, from its front bumper) are measured. With reactive drivers (``TJunction.reaction``) or a cost of imposed braking, a car whose way the ego
-blocks drives the IDM towards it after (2) (:func:`react_to_ego`, ``reaction.py``).
+that the ego sees past the buildings (``visibility.py``, from its front bumper) are measured. With reactive
+drivers (``TJunction.reaction``) or a cost of imposed braking, a car whose way the ego blocks drives the IDM
+towards it after (2) (:func:`react_to_ego`, ``reaction.py``).
 """
 
 from __future__ import annotations
