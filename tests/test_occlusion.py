@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pomdpkit.compiled_random import stream_from
 from pomdpkit.problems.intersection.geometry import OCCLUSION_LAYOUTS, TJunctionGeometry
 from pomdpkit.problems.intersection.observation import EgoState, Observation
 from pomdpkit.problems.intersection.planning import reference
@@ -105,7 +106,7 @@ def test_the_model_does_not_observe_a_car_behind_a_building():
             step = problem.step(state, 0.0, np.random.default_rng(1))
             assert (step.observation.ids == (0,)) is expected
         compiled = TJunction(occlusion=layout).compiled_model()
-        observed = compiled.observe(state.vector, 2, np.random.default_rng(2), compiled.data)
+        observed = compiled.observe(state.vector, 2, stream_from(np.random.default_rng(2)), compiled.data)
         assert bool(observed[0]) is expected
         if not expected:
             rest = np.array([0.0, 0.0, 0.0, 0.0])
