@@ -135,7 +135,7 @@ class LightDark1D(POMDP):
         data = (np.array([self.light, self.min_noise, self.goal_reward, self.miss_penalty, self.move_cost]),
                 np.array(self.moves, dtype=float))
         return CompiledModel(k.light_dark_step, k.light_dark_is_terminal, data, self.moves, k.sample_states,
-                             lambda v: TERMINAL if v[1] != 0.0 else int(v[0]), rollout_step=k.light_dark_move,
+                             _state_of_vector, rollout_step=k.light_dark_move,
                              observe=k.light_dark_observe, observation_log_likelihood=k.light_dark_log_likelihood)
 
     def step(self, state, action, rng: np.random.Generator) -> Step:
@@ -145,3 +145,7 @@ class LightDark1D(POMDP):
         return Step(s2, s2 + (abs(s2 - self.light) + self.min_noise) * float(rng.standard_normal()), self.move_cost)
 
 
+def _state_of_vector(vector) -> int | str:
+    """``CompiledModel.from_vector``: the state a kernel vector [position, ended] stands for (module-level, so a
+    planner built on the compiled model pickles)."""
+    return TERMINAL if vector[1] != 0.0 else int(vector[0])

@@ -60,6 +60,16 @@ def compiled_parts(solver: SearchParams, problem: POMDP) -> CompiledParts | str:
     return CompiledParts(model, "random", observation_of_key=observation_of_key)
 
 
+@attrs.frozen
+class ObservationOfKey:
+    """How a tree shows the observation key of a problem compiled into tables: the observation of that index."""
+
+    observations: tuple
+
+    def __call__(self, key: int) -> Any:
+        return self.observations[key]
+
+
 def compiled_model(problem: POMDP) -> tuple[CompiledModel | str, Any]:
     """``(model, observation_of_key)``: the problem's compiled model (its ``compiled_model()``, else its tables) and
     how a tree shows an observation key (None: the key itself); or ``(reason, None)``, a sentence saying why there
@@ -84,7 +94,7 @@ def compiled_model(problem: POMDP) -> tuple[CompiledModel | str, Any]:
                 f"{reason}"), None
     from .compiled.tabular import compiled_tabular_model
 
-    return compiled_tabular_model(tables), (lambda key: tables.observations[key])
+    return compiled_tabular_model(tables), ObservationOfKey(tables.observations)
 
 
 def plan(solver: SearchParams, problem: POMDP, python_needs: Callable[[], None] | None = None) -> OnlinePlanner:

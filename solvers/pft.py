@@ -185,6 +185,8 @@ class _InnerSolver:
         self._solver, self.rollout = solver, leaf
 
     def __getattr__(self, name: str) -> Any:
+        if name == "_solver":  # not set yet: an unpickled copy before its state is restored
+            raise AttributeError(name)
         return getattr(self._solver, name)
 
     def shape(self) -> SearchShape:

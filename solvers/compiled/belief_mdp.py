@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import attrs
 import numba
 import numpy as np
 
@@ -31,21 +32,40 @@ def belief_model(model: CompiledModel, particles: int, state_size: int, leaf: Co
     if key not in _BUILT:
         _BUILT[key] = _build(model, particles, state_size, leaf, discount)
     step, is_terminal, estimate = _BUILT[key]
-    base_sample, from_vector = model.sample_states, model.from_vector
-    m, size = particles, state_size
+    leaf_data = (model.data, () if leaf is None else leaf.data)
+    return (CompiledModel(step, is_terminal, model.data, model.actions,
+                          BeliefRoots(model.sample_states, particles, state_size),
+                          BeliefOfVector(model.from_vector, particles, state_size)),
+            CompiledLeaf(estimate, leaf_data))
 
-    def sample_states(belief: Any, count: int, rng: np.random.Generator) -> np.ndarray:
-        """``count`` copies of one belief vector: m states drawn from ``belief``, equally weighted."""
-        states = np.asarray(base_sample(belief, m, rng), dtype=float).reshape(m, size)
+
+@attrs.frozen
+class BeliefRoots:
+    """``sample_states`` of the belief MDP: ``count`` copies of one belief vector, m states drawn from the belief
+    by the model's own ``sample_states``, equally weighted (module-level, so a planner on it pickles)."""
+
+    sample_states: Any
+    particles: int
+    state_size: int
+
+    def __call__(self, belief: Any, count: int, rng: np.random.Generator) -> np.ndarray:
+        m, size = self.particles, self.state_size
+        states = np.asarray(self.sample_states(belief, m, rng), dtype=float).reshape(m, size)
         vector = np.concatenate([np.full(m, 1.0 / m), states.ravel()])
         return np.tile(vector, (count, 1))
 
-    def as_belief(vector: np.ndarray) -> tuple:
-        return tuple((float(vector[i]), from_vector(vector[m + i * size:m + (i + 1) * size])) for i in range(m))
 
-    leaf_data = (model.data, () if leaf is None else leaf.data)
-    return (CompiledModel(step, is_terminal, model.data, model.actions, sample_states, as_belief),
-            CompiledLeaf(estimate, leaf_data))
+@attrs.frozen
+class BeliefOfVector:
+    """``from_vector`` of the belief MDP: a belief vector as m (weight, state) pairs."""
+
+    from_vector: Any
+    particles: int
+    state_size: int
+
+    def __call__(self, vector: np.ndarray) -> tuple:
+        m, size = self.particles, self.state_size
+        return tuple((float(vector[i]), self.from_vector(vector[m + i * size:m + (i + 1) * size])) for i in range(m))
 
 
 def _build(model: CompiledModel, m: int, size: int, leaf: CompiledLeaf | None, gamma: float):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import attrs
 import numba
 import numpy as np
 
@@ -57,12 +58,22 @@ def tabular_is_terminal(state, data):
 
 
 def compiled_tabular_model(model: TabularModel) -> CompiledModel:
-    """The tables as a compiled model over state vectors ``[index]``."""
+    """The tables as a compiled model over state vectors ``[index]``; its Python parts are module-level callables
+    holding ``model``, so a planner built on it pickles (process pools send it to their workers)."""
     data = (model.t_start, model.t_next, model.t_cumulative, model.t_reward, model.o_start, model.o_value,
             model.o_cumulative, model.terminal, np.array([len(model.states), len(model.actions)], np.int64))
-    index, states, observation_index = model.index_of_state, model.states, model.observation_index
+    return CompiledModel(tabular_step, tabular_is_terminal, data, model.actions, TableRootSampler(model),
+                         TableState(model), TableObservationKey(model), tabular_transition)
 
-    def sample_states(belief: Any, count: int, rng: np.random.Generator) -> np.ndarray:
+
+@attrs.frozen
+class TableRootSampler:
+    """``CompiledModel.sample_states`` of the tables: ``count`` state vectors ``[index]`` drawn from a belief."""
+
+    model: TabularModel
+
+    def __call__(self, belief: Any, count: int, rng: np.random.Generator) -> np.ndarray:
+        index = self.model.index_of_state
         if isinstance(belief, Deterministic):
             return np.full((count, 1), float(index(belief.value)))
         if isinstance(belief, Categorical | Particles):
@@ -76,12 +87,25 @@ def compiled_tabular_model(model: TabularModel) -> CompiledModel:
         cumulative[-1] = np.inf  # rounding must never send a draw past the last value
         return indices[np.searchsorted(cumulative, rng.random(count), side="right")].reshape(count, 1)
 
-    def observation_key(observation: Any) -> int | None:
+
+@attrs.frozen
+class TableState:
+    """``CompiledModel.from_vector`` of the tables: the state a vector ``[index]`` stands for."""
+
+    model: TabularModel
+
+    def __call__(self, vector: np.ndarray) -> Any:
+        return self.model.states[int(vector[0])]
+
+
+@attrs.frozen
+class TableObservationKey:
+    """``CompiledModel.observation_key`` of the tables: an observation's index, None when it is not one of theirs."""
+
+    model: TabularModel
+
+    def __call__(self, observation: Any) -> int | None:
         try:
-            return observation_index.get(observation)
+            return self.model.observation_index.get(observation)
         except TypeError:  # unhashable: not one of the tables' observations
             return None
-
-    return CompiledModel(tabular_step, tabular_is_terminal, data, model.actions, sample_states,
-                         lambda vector: states[int(vector[0])], observation_key, tabular_transition)
-
