@@ -115,12 +115,16 @@ def make_executor(workers: int | None = None, scheduler: str | None = None,
 
 
 _interrupted = False  # in a worker process: Ctrl-C has reached it
+_in_task = False  # in a worker process: a task is running (between tasks it waits on the pool's queue)
 
 
 def _interrupt(signum: int, frame: Any) -> None:
+    """Stop the running task at once; between tasks only remember it, so the worker waits for the pool's shutdown
+    quietly (a KeyboardInterrupt raised there would end the worker with a traceback on the terminal)."""
     global _interrupted
     _interrupted = True
-    raise KeyboardInterrupt
+    if _in_task:
+        raise KeyboardInterrupt
 
 
 def start_worker(parent_pid: int) -> None:
@@ -133,9 +137,14 @@ def start_worker(parent_pid: int) -> None:
 
 def guarded(function: Callable[[Any], Any], task: Any) -> Any:
     """``function(task)``, unless this worker process was interrupted (then KeyboardInterrupt)."""
+    global _in_task
     if _interrupted:
         raise KeyboardInterrupt
-    return function(task)
+    _in_task = True
+    try:
+        return function(task)
+    finally:
+        _in_task = False
 
 
 def exit_with_parent(parent_pid: int, interval: float = 1.0) -> None:
