@@ -111,3 +111,29 @@ def test_tracking_a_braking_car_simulated_by_the_model_raises_ca_and_stays_accur
     assert max(p_ca[5:12]) < 0.3 and min(p_ca[16:24]) > 0.8, np.round(p_ca, 2)
     assert max(errors) < 0.3
     assert b.mean()[0, 1] == pytest.approx(v, abs=0.3)
+
+
+def test_sample_vectors_draw_the_same_distribution_as_sample():
+    """``sample_vectors`` (the compiled search's roots: a uniform for the mode, normals from a stream) against the
+    mode probabilities and the mode Gaussians, at fixed seeds, 4 standard errors."""
+    rng = np.random.default_rng(2)
+    A = rng.normal(size=(2, 6, 6))
+    covs = A @ np.swapaxes(A, 1, 2) + 0.1 * np.eye(6)
+    means = rng.normal(scale=5.0, size=(2, 6))
+    tracks = IMMState(np.stack([means, means + 1.0]), np.stack([covs, covs]), [[0.35, 0.65], [0.9, 0.1]])
+    b = TJunctionBelief(EgoState(10.0, 1.5), ("a", "b"), tracks, 1.0)
+    vectors = b.sample_vectors(40000, np.random.default_rng(3))
+    assert vectors.shape == (40000, 5 + 2 * 7) and np.all(vectors[:, :5] == vectors[0, :5])
+    for i in range(2):
+        car = vectors[:, 5 + 7 * i:12 + 7 * i]
+        modes, p_ca = car[:, 6], b.mode_probabilities[i, 1]
+        assert set(np.unique(modes)) == {0.0, 1.0}
+        assert abs(modes.mean() - p_ca) < 4 * math.sqrt(p_ca * (1 - p_ca) / len(modes))
+        for m in (0, 1):
+            mine = car[modes == m, :6]
+            standard_error = np.sqrt(np.diag(tracks.covariances[i, m]) / len(mine))
+            assert np.all(np.abs(mine.mean(axis=0) - tracks.means[i, m]) <= 4 * standard_error)
+            np.testing.assert_allclose(np.cov(mine.T), tracks.covariances[i, m],
+                                       atol=0.08 * np.abs(tracks.covariances[i, m]).max())
+    again = b.sample_vectors(10, np.random.default_rng(3))
+    np.testing.assert_array_equal(again, vectors[:10])  # one stream from the Generator: reproducible

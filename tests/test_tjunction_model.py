@@ -331,3 +331,25 @@ def test_problem_pickles_for_worker_processes_and_steps_the_same_after():
     state = p.initial_state().sample(np.random.default_rng(0))
     a, b = p.step(state, 2.0, np.random.default_rng(1)), q.step(state, 2.0, np.random.default_rng(1))
     assert a.next_state == b.next_state and a.reward == b.reward
+
+
+@pytest.mark.parametrize("n", [0, 1, 6])
+def test_transition_drawn_equals_draw_noise_then_transition_into_bit_for_bit(n):
+    """The search's fused step draws exactly ``draw_noise``'s numbers in its order, so both give the same states."""
+    from pomdpkit.compiled_random import seeded_stream
+
+    p = PROBLEMS["left"]
+    rng = np.random.default_rng(n)
+    for trial in range(20):
+        state = random_state(rng, n, "left").vector
+        noise = K.draw_noise(state, 8, seeded_stream(trial), p._model_vector)
+        stream = seeded_stream(trial)
+        a, b = state.copy(), state.copy()
+        for t in range(8):
+            action = int(rng.integers(4))
+            next_a, next_b = np.empty_like(a), np.empty_like(b)
+            reward_a = K.transition_into(a, action, noise[t], p._model_vector, next_a)
+            reward_b = K.transition_drawn(b, action, stream, p._model_vector, next_b)
+            np.testing.assert_array_equal(next_a, next_b)
+            assert reward_a == reward_b
+            a, b = next_a, next_b

@@ -13,6 +13,7 @@ from pomdpkit.problems.intersection import (
     TTCPolicy,
     TTCRolloutEstimator,
     TTCRolloutPolicy,
+    YieldingRolloutEstimator,
     improved_planner,
     paper_planner,
 )
@@ -177,3 +178,26 @@ def test_planner_never_picks_an_action_that_collides_with_certainty(ego_s, ego_v
     assert doomed == {-4.0, -2.0, 0.0}  # the scene is what it claims: only accelerating can escape
     for seed in range(2):
         assert improved_planner(PROBLEM, seed=seed).action(belief_of(scene)) not in doomed
+
+
+def test_the_compiled_leaves_are_their_rollouts_on_draw_noise_bit_for_bit():
+    """``ttc_leaf`` and ``yielding_leaf`` draw their noise as the steps read it: the same numbers as
+    ``draw_noise`` from the stream the same Generator seeds, so the same returns as the rollouts on that noise."""
+    from pomdpkit.compiled_random import new_stream
+
+    ttc = TTCRolloutEstimator(PROBLEM).compiled_leaf
+    yielding = YieldingRolloutEstimator(PROBLEM).compiled_leaf
+    model = ttc.data[0]
+    rng = np.random.default_rng(5)
+    returns = set()
+    for trial in range(40):
+        state = PROBLEM.initial_state().sample(rng).vector
+        depth = int(rng.integers(1, 16))
+        noise = K.draw_noise(state, depth, new_stream(np.random.default_rng(trial)), model)
+        value = PK.ttc_leaf(state, depth, np.random.default_rng(trial), ttc.data)
+        assert value == PK.ttc_rollout(state, depth, noise, model, ttc.data[1])
+        steps = min(depth, int(yielding.data[2][0]))
+        value = PK.yielding_leaf(state, depth, np.random.default_rng(trial), yielding.data)
+        assert value == PK.yielding_rollout(state, steps, noise[:steps], model, yielding.data[1])
+        returns.add(value)
+    assert len(returns) > 10  # the scenes and depths differ: not a constant

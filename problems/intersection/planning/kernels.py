@@ -1,17 +1,16 @@
-"""Compiled (numba) kernels of the T-junction's model: the generative step, belief sampling, the compiled model.
+"""Compiled (numba) kernels of the T-junction's model: the generative step and the compiled model (belief
+sampling is ``belief_kernels.py``, re-exported here).
 
 Distances are compared squared and lengths taken as sqrt(x^2 + y^2), not ``math.hypot`` (4x slower here; the
 values agree with the reference's ``np.hypot`` to the last bit or two).
 
 These are the loops of ``reference.py`` (the readable definition; the tests check both agree number for number);
 the rollout policies' kernels, which step this model, are ``policies/kernels.py``. Noise comes in as arrays of
-standard normals (layout in ``state.py``) that the caller draws from its ``numpy.random.Generator``: handing a
-Generator itself to a numba function costs ~25 us per call, one numpy draw ~1-2 us. The compiled model's kernels
-(the end of this module), called from inside the compiled search, draw their noise themselves: from a
-``pomdpkit.compiled_random`` stream seeded by one draw of the search's Generator, and only the numbers a
-transition reads (:func:`draw_noise`). numba's disk cache keys each kernel on this file only: after editing
-``pomdpkit/compiled_random.py`` (inlined here), delete this package's ``__pycache__/*.nbi`` and ``*.nbc``, or the
-kernels keep the old draws; after editing this file, delete those of ``policies/`` too (they inline these).
+standard normals (layout in ``state.py``) drawn by the caller (a Generator handed to a numba function costs ~25 us
+per call), or, inside the compiled search, from a ``pomdpkit.compiled_random`` stream as a transition reads it
+(:func:`transition_drawn`, the numbers of :func:`draw_noise`). numba's disk cache keys each kernel on this file
+only: after editing ``pomdpkit/compiled_random.py`` (inlined here), delete this package's ``__pycache__/*.nbi``
+and ``*.nbc``; after editing this file, delete those of ``policies/`` too (they inline these).
 
 Each call's overhead grows with its number of array arguments, so a problem's constants travel as ONE float
 vector, the *model* (built by :func:`pack_model`):
@@ -37,6 +36,8 @@ from scipy.special import ndtr
 from pomdpkit.compiled_random import new_stream, standard_normal, uniform
 
 from ..reward import ACCELERATIONS
+from .belief_kernels import sample_state as sample_state  # re-exported: the belief finds its kernels here
+from .belief_kernels import sample_states as sample_states
 from .state import (
     CAR_FIELDS,
     COLLIDED,
@@ -107,11 +108,8 @@ def advance_ego(s, v, a, dt, max_speed):
 
 @njit(cache=True, inline="always")
 def _path_segment(model, s):
-    """(row, fraction): the offset in ``model`` of the path vertex starting the segment that holds arc length
-    ``s``, and how far along it s lies (0 before the path, 1 beyond it).
-
-    The table is read in place (``model[PATH + 6 * i + j]``): a reshaped view of it costs ~70 ns per call here,
-    as much as the rest of the lookup."""
+    """(row, fraction): the offset in ``model`` of the path vertex starting the segment holding arc length ``s``,
+    and how far along it s lies (0 before the path, 1 beyond); read in place (a reshaped view costs ~70 ns)."""
     k = (model.shape[0] - PATH) // 6
     if s <= model[PATH]:
         return PATH, 0.0
@@ -190,46 +188,103 @@ def transition(state, action_index, noise, model):
     return nxt, transition_into(state, action_index, noise, model, nxt)
 
 
+# A transition's pieces read ``model`` before writing ``nxt`` (loads after the stores measured ~50 ns a step more)
+@njit(cache=True, inline="always")
+def _next_ego(state, action_index, model):
+    """The ego's next (s, v, a) and its centre's pose (x, y, sin, cos) there, half a car behind its front bumper."""
+    a = model[ACCELERATION_VALUES + action_index]
+    s, v = advance_ego(state[EGO_S], state[EGO_V], a, model[DT], model[MAX_SPEED])
+    x, y, e_sin, e_cos = path_frame(model, s)
+    return s, v, a, x - model[CAR_HALF_LENGTH] * e_sin, y - model[CAR_HALF_LENGTH] * e_cos, e_sin, e_cos
+
+
+@njit(cache=True, inline="always")
+def _row(model, at, a0, a1, a2, b0, b1, b2):
+    """Row ``at`` of an axis block: F[r] . (a0, a1, a2) + S[r] . (b0, b1, b2), S 36 entries after F."""
+    return (model[at] * a0 + model[at + 1] * a1 + model[at + 2] * a2
+            + (model[at + 36] * b0 + model[at + 37] * b1 + model[at + 38] * b2))
+
+
+@njit(cache=True, inline="always")
+def _next_car(state, base, mode, model, w0, w1, w2, w3, w4, w5):
+    """The next physical state F x + S w (six values) of the car at ``base`` in ``mode``: two 3 x 3 axis blocks."""
+    f = DYNAMICS + 72 * mode
+    x0, x1, x2 = state[base], state[base + 1], state[base + 2]
+    y0, y1, y2 = state[base + 3], state[base + 4], state[base + 5]
+    return (_row(model, f, x0, x1, x2, w0, w1, w2), _row(model, f + 6, x0, x1, x2, w0, w1, w2),
+            _row(model, f + 12, x0, x1, x2, w0, w1, w2), _row(model, f + 21, y0, y1, y2, w3, w4, w5),
+            _row(model, f + 27, y0, y1, y2, w3, w4, w5), _row(model, f + 33, y0, y1, y2, w3, w4, w5))
+
+
+@njit(cache=True, inline="always")
+def _hits_ego(x, vx, y, vy, ex, ey, e_sin, e_cos, half_length, half_width):
+    """Whether a car at (x, y) with velocity (vx, vy) overlaps the ego's footprint centred at (ex, ey)."""
+    dx, dy = x - ex, y - ey
+    if dx * dx + dy * dy > 4.0 * (half_length * half_length + half_width * half_width):
+        return False  # farther apart than the circumscribed diameter: no heading needed
+    speed = math.sqrt(vx * vx + vy * vy)
+    c_sin, c_cos = (vx / speed, vy / speed) if speed > 0.0 else (0.0, 1.0)  # heading atan2(vx, vy)
+    return footprints_overlap(ex, ey, e_sin, e_cos, x, y, c_sin, c_cos, half_length, half_width)
+
+
+@njit(cache=True, inline="always")
+def _store_car(nxt, base, mode, x, vx, ax, y, vy, ay):
+    nxt[base], nxt[base + 1], nxt[base + 2], nxt[base + 3], nxt[base + 4], nxt[base + 5] = x, vx, ax, y, vy, ay
+    nxt[base + MODE] = mode
+
+
+@njit(cache=True, inline="always")
+def _settle(state, nxt, s, v, a, collided, action_index, model):
+    """Write the ego, the time and the status into ``nxt``; returns the step's reward."""
+    cost, time, crossed = model[ACTION_COSTS + action_index], state[TIME] + model[DT], s >= model[PATH_LENGTH]
+    reward = cost + (model[COLLISION_REWARD] if collided else (model[GOAL_REWARD] if crossed else 0.0))
+    nxt[EGO_S], nxt[EGO_V], nxt[EGO_A], nxt[TIME] = s, v, a, time
+    nxt[STATUS] = COLLIDED if collided else (CROSSED if crossed else RUNNING)
+    return reward
+
+
 @njit(cache=True)
 def transition_into(state, action_index, noise, model, nxt):
     """:func:`transition` writing the next state into ``nxt`` (not ``state``); returns the reward."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
-    a = model[ACCELERATION_VALUES + action_index]
-    s, v = advance_ego(state[EGO_S], state[EGO_V], a, model[DT], model[MAX_SPEED])
-    nxt[EGO_S], nxt[EGO_V], nxt[EGO_A], nxt[TIME] = s, v, a, state[TIME] + model[DT]
-    ex, ey, e_sin, e_cos = path_frame(model, s)
-    ex -= model[CAR_HALF_LENGTH] * e_sin  # the ego's centre, half a car behind its front bumper
-    ey -= model[CAR_HALF_LENGTH] * e_cos
+    s, v, a, ex, ey, e_sin, e_cos = _next_ego(state, action_index, model)
+    half_length, half_width = model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH]
     collided = False
-    touch_squared = 4.0 * (model[HIT_HALF_LENGTH] ** 2 + model[HIT_HALF_WIDTH] ** 2)  # circumscribed diameter^2
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         mode = 0 if noise[i, NOISE_MODE] < model[THRESHOLDS + int(state[base + MODE])] else 1
-        f = DYNAMICS + 72 * mode  # F of this mode at f + 6 r + c, its noise factor S 36 entries on
-        for axis in range(0, 6, 3):  # F and S are block-diagonal per axis (x, vx, ax), (y, vy, ay): 36 terms of 72
-            for r in range(axis, axis + 3):
-                total = 0.0
-                for c in range(axis, axis + 3):
-                    total += model[f + 6 * r + c] * state[base + c] + model[f + 36 + 6 * r + c] * noise[i, c]
-                nxt[base + r] = total
-        nxt[base + MODE] = mode
-        dx, dy = nxt[base] - ex, nxt[base + 3] - ey
-        if not collided and dx * dx + dy * dy <= touch_squared:  # else too far apart to touch: no heading needed
-            vx, vy = nxt[base + 1], nxt[base + 4]
-            speed = math.sqrt(vx * vx + vy * vy)
-            c_sin, c_cos = (vx / speed, vy / speed) if speed > 0.0 else (0.0, 1.0)  # heading atan2(vx, vy)
-            collided = footprints_overlap(ex, ey, e_sin, e_cos, nxt[base], nxt[base + 3], c_sin, c_cos,
-                                          model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH])
-    reward = model[ACTION_COSTS + action_index]
-    if collided:
-        nxt[STATUS] = COLLIDED
-        reward += model[COLLISION_REWARD]
-    elif s >= model[PATH_LENGTH]:
-        nxt[STATUS] = CROSSED
-        reward += model[GOAL_REWARD]
-    else:
-        nxt[STATUS] = RUNNING
-    return reward
+        x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, noise[i, 0], noise[i, 1], noise[i, 2],
+                                         noise[i, 3], noise[i, 4], noise[i, 5])
+        collided = collided or _hits_ego(x, vx, y, vy, ex, ey, e_sin, e_cos, half_length, half_width)
+        _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
+    return _settle(state, nxt, s, v, a, collided, action_index, model)
+
+
+@njit(cache=True, inline="always")
+def _normal_if(stream, model, used):
+    """A standard normal from ``stream`` where the mode's S uses the column (``model[used]`` 1), else 0."""
+    return standard_normal(stream) if model[used] != 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def transition_drawn(state, action_index, stream, model, nxt):
+    """:func:`transition_into` drawing its noise from ``stream`` as it goes, exactly the numbers and in the order
+    of one step of :func:`draw_noise` (so both give the same state bit for bit), with no noise array."""
+    n = (state.shape[0] - HEADER) // CAR_FIELDS
+    s, v, a, ex, ey, e_sin, e_cos = _next_ego(state, action_index, model)
+    half_length, half_width = model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH]
+    collided = False
+    for i in range(n):
+        base = HEADER + CAR_FIELDS * i
+        mode = 0 if uniform(stream) < model[CV_PROBABILITY + int(state[base + MODE])] else 1
+        u = NOISE_COLUMNS + 6 * mode
+        x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, _normal_if(stream, model, u),
+                                         _normal_if(stream, model, u + 1), _normal_if(stream, model, u + 2),
+                                         _normal_if(stream, model, u + 3), _normal_if(stream, model, u + 4),
+                                         _normal_if(stream, model, u + 5))
+        collided = collided or _hits_ego(x, vx, y, vy, ex, ey, e_sin, e_cos, half_length, half_width)
+        _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
+    return _settle(state, nxt, s, v, a, collided, action_index, model)
 
 
 @njit(cache=True)
@@ -258,56 +313,21 @@ def step(state, action_index, noise, model):
     return nxt, measure(nxt, noise, model), reward
 
 
-# --- belief sampling ---------------------------------------------------------------------------------------------
-@njit(cache=True)
-def sample_state(header, means, factors, cumulative, noise):
-    """A state vector: ``header`` (HEADER,), then per track a mode drawn by comparing Phi(noise[i, 6]) with the
-    cumulative mode probabilities (n, M) and the physical state means[i, mode] + factors[i, mode] @ noise[i, :6]
-    (shapes (n, M, 6) and (n, M, 6, 6))."""
-    out = np.empty(HEADER + CAR_FIELDS * cumulative.shape[0])
-    sample_state_into(header, means, factors, cumulative, noise, out)
-    return out
-
-
-@njit(cache=True, inline="always")
-def sample_state_into(header, means, factors, cumulative, noise, out):
-    """:func:`sample_state` written into ``out`` (no allocation: a belief draws thousands per decision)."""
-    n, M = cumulative.shape
-    out[:HEADER] = header
-    for i in range(n):
-        u = 0.5 * math.erfc(-noise[i, NOISE_MODE] / math.sqrt(2.0))
-        mode = M - 1
-        for m in range(M - 1):
-            if u < cumulative[i, m]:
-                mode = m
-                break
-        base = HEADER + CAR_FIELDS * i
-        for r in range(6):
-            total = means[i, mode, r]
-            for c in range(6):
-                total += factors[i, mode, r, c] * noise[i, c]
-            out[base + r] = total
-        out[base + MODE] = mode
-
-
 # --- the compiled model (``pomdpkit.compiled``): what the compiled POMCP-DPW calls ---------------------------------
 @njit(cache=True)
 def draw_noise(state, steps, stream, model):
-    """The noise of ``steps`` transitions from ``state``, (steps, n, TRANSITION_NOISE), drawn from ``stream``
-    (``pomdpkit.compiled_random``), only what the transitions read: each car's next mode, then standard normals in
-    the columns its next mode's S uses (the rest stay 0).
-
-    The mode is drawn as a uniform against the switching probability, and its column holds -inf (CV) or +inf
-    (CA), which the transition's comparison with the normal threshold reads as that mode: a uniform costs a third
-    of a normal. A car's mode sequence depends on its mode draws alone, so it is known before its process noise is
-    drawn. Equal in distribution to a full draw of normals (a zero column of S multiplies its normal by 0) and
-    cheaper: a CV car uses 4 of the 6 process-noise columns."""
+    """The noise of ``steps`` transitions from ``state``, (steps, n, TRANSITION_NOISE), from ``stream``
+    (``pomdpkit.compiled_random``), only what they read, step by step and car by car as :func:`transition_drawn`
+    draws it: the next mode as a uniform against the switching probability (a third of a normal's cost), stored as
+    -inf (CV) or +inf (CA), which the transition's threshold reads as that mode, then normals in the columns the
+    mode's S uses (the rest stay 0). Equal in distribution to a full draw of normals: a CV car reads 4 of 6."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
     noise = np.zeros((steps, n, TRANSITION_NOISE))
-    for i in range(n):
-        mode = int(state[HEADER + CAR_FIELDS * i + MODE])
-        for t in range(steps):
-            mode = 0 if uniform(stream) < model[CV_PROBABILITY + mode] else 1
+    modes = state[HEADER + MODE::CAR_FIELDS].astype(np.int64)
+    for t in range(steps):
+        for i in range(n):
+            mode = 0 if uniform(stream) < model[CV_PROBABILITY + modes[i]] else 1
+            modes[i] = mode
             noise[t, i, NOISE_MODE] = -np.inf if mode == 0 else np.inf  # below / above any threshold
             used = NOISE_COLUMNS + 6 * mode
             for c in range(6):
@@ -318,17 +338,16 @@ def draw_noise(state, steps, stream, model):
 
 @njit(cache=True)
 def search_step(state, action_index, rng, data, out):
-    """``CompiledModel.step``: the transition with its noise drawn from ``rng``, written into ``out``; ``data`` =
-    (model vector,). The observation key is -1 (continuous) while a car is in sensor range (its position is
-    observed with noise), else 0: the ego alone is observed, exactly, so such observations from one history are
-    all equal."""
+    """``CompiledModel.step``: the transition, its noise drawn from ``rng``, written into ``out``; ``data`` = (model
+    vector,). The observation key is -1 (continuous) while a car is in sensor range (observed with noise), else 0:
+    the ego alone is observed, exactly, so such observations from one history are all equal."""
     model = data[0]
-    n = (state.shape[0] - HEADER) // CAR_FIELDS
-    reward = transition_into(state, action_index, draw_noise(state, 1, new_stream(rng), model)[0], model, out)
+    n, range_squared = (state.shape[0] - HEADER) // CAR_FIELDS, model[SENSOR_RANGE] ** 2
+    reward = transition_drawn(state, action_index, new_stream(rng), model, out)
     key = 0
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
-        if out[base] ** 2 + out[base + 3] ** 2 <= model[SENSOR_RANGE] ** 2:
+        if out[base] ** 2 + out[base + 3] ** 2 <= range_squared:
             key = -1
             break
     return reward, key
@@ -379,19 +398,3 @@ def search_log_likelihood(observation, action_index, next_state, data):
 def search_is_terminal(state, data):
     """``CompiledModel.is_terminal``: collided or crossed."""
     return state[STATUS] != RUNNING
-
-
-@njit(cache=True)
-def sample_states(header, means, factors, cumulative, count, rng):
-    """``count`` state vectors (count, HEADER + CAR_FIELDS * n) drawn by :func:`sample_state`, their normals from
-    one stream seeded by ``rng``."""
-    n = cumulative.shape[0]
-    out = np.empty((count, HEADER + CAR_FIELDS * n))
-    noise = np.empty((n, TRANSITION_NOISE))
-    stream = new_stream(rng)
-    for k in range(count):
-        for i in range(n):
-            for c in range(TRANSITION_NOISE):
-                noise[i, c] = standard_normal(stream)
-        sample_state_into(header, means, factors, cumulative, noise, out[k])
-    return out

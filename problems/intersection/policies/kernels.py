@@ -31,12 +31,14 @@ from ..planning.kernels import (
     PATH_LENGTH,
     SENSOR_RANGE,
     advance_ego,
-    draw_noise,
     path_frame,
     path_pose,
+    transition_drawn,
     transition_into,
 )
 from ..planning.state import CAR_FIELDS, EGO_S, EGO_V, HEADER, RUNNING, STATUS
+
+_NO_NOISE = np.zeros((0, 0, 0))  # the noise argument of a rollout that draws its own (never read)
 
 # --- the policy vector ----------------------------------------------------------------------------------------
 TTC_THRESHOLD, STOP_LINE_S, IDM_MAX_ACCELERATION, IDM_DESIRED_SPEED, IDM_DELTA = 0, 1, 2, 3, 4
@@ -95,20 +97,30 @@ def ttc_action(state, model, policy):
     return nearest_action(0.0, model)
 
 
-@njit(cache=True)
-def ttc_rollout(state, depth, noise, model, policy):
-    """Discounted return of the TTC rule from ``state`` for at most ``depth`` steps or until terminal;
-    ``noise`` (depth, n, TRANSITION_NOISE) holds each step's noise (``state.py``; from :func:`draw_noise`, the mode
-    column is -inf or +inf)."""
+@njit(cache=True, inline="always")
+def _ttc_return(state, depth, noise, stream, drawn, model, policy):
+    """:func:`ttc_rollout` with each step's noise from ``noise`` or, ``drawn``, from ``stream`` as it is read."""
     total, weight = 0.0, 1.0
     state, spare = state.copy(), np.empty_like(state)  # two buffers, swapped each step: no allocation per step
     for t in range(depth):
         if state[STATUS] != RUNNING:
             break
-        total += weight * transition_into(state, ttc_action(state, model, policy), noise[t], model, spare)
+        action = ttc_action(state, model, policy)
+        if drawn:
+            total += weight * transition_drawn(state, action, stream, model, spare)
+        else:
+            total += weight * transition_into(state, action, noise[t], model, spare)
         state, spare = spare, state
         weight *= model[DISCOUNT]
     return total
+
+
+@njit(cache=True)
+def ttc_rollout(state, depth, noise, model, policy):
+    """Discounted return of the TTC rule from ``state`` for at most ``depth`` steps or until terminal;
+    ``noise`` (depth, n, TRANSITION_NOISE) holds each step's noise (``state.py``; from :func:`draw_noise`, the mode
+    column is -inf or +inf)."""
+    return _ttc_return(state, depth, noise, np.zeros(4, np.uint64), False, model, policy)
 
 
 # --- the yielding rollout: gap acceptance at the stop line, IDM car-following on the path ahead -----------------
@@ -135,20 +147,19 @@ def conflicting_time_to_collision(state, model, lanes):
     n = (state.shape[0] - HEADER) // CAR_FIELDS
     ego_x, _, sin_theta, _ = path_frame(model, state[EGO_S])
     ego_vx = state[EGO_V] * sin_theta
-    near_only = lanes < 2.0
+    all_lanes = lanes >= 2.0
+    range_squared, half = model[SENSOR_RANGE] ** 2, model[CAR_HALF_LENGTH]
     best = np.inf
     for i in range(n):
+        # without branches (the cars' sides and lanes mix, so branches on them are mispredicted): every car's TTC
+        # is computed, and kept only when the car is seen, in a conflicting lane and closing
         base = HEADER + CAR_FIELDS * i
         x, vx, y = state[base], state[base + 1], state[base + 3]
-        if (near_only and y >= 0.0) or x * x + y * y > model[SENSOR_RANGE] ** 2:
-            continue
         dx = x - ego_x
-        closing = -(vx - ego_vx) if dx > 0.0 else vx - ego_vx
-        if closing <= 0.0:
-            continue
-        ttc = max(abs(dx) - model[CAR_HALF_LENGTH], 0.0) / closing
-        if ttc < best:
-            best = ttc
+        closing = ego_vx - vx if dx > 0.0 else vx - ego_vx
+        ttc = max(abs(dx) - half, 0.0) / (closing if closing > 0.0 else 1.0)
+        counts = (x * x + y * y <= range_squared) & (closing > 0.0) & ((y < 0.0) | all_lanes)
+        best = ttc if counts & (ttc < best) else best
     return best
 
 
@@ -224,17 +235,19 @@ def free_road_tail(s, v, weight, model, policy):
     return total
 
 
-@njit(cache=True)
-def yielding_rollout(state, depth, noise, model, policy):
-    """Discounted return of the yielding rule from ``state`` for at most ``depth`` steps or until terminal, plus
-    (when the policy's tail flag is set and the ego is still running) the free-road tail beyond; ``noise``
-    (depth, n, TRANSITION_NOISE)."""
+@njit(cache=True, inline="always")
+def _yielding_return(state, depth, noise, stream, drawn, model, policy):
+    """:func:`yielding_rollout` with each step's noise from ``noise`` or, ``drawn``, from ``stream``."""
     total, weight = 0.0, 1.0
     state, spare = state.copy(), np.empty_like(state)
     for t in range(depth):
         if state[STATUS] != RUNNING:
             break
-        total += weight * transition_into(state, yielding_action(state, model, policy), noise[t], model, spare)
+        action = yielding_action(state, model, policy)
+        if drawn:
+            total += weight * transition_drawn(state, action, stream, model, spare)
+        else:
+            total += weight * transition_into(state, action, noise[t], model, spare)
         state, spare = spare, state
         weight *= model[DISCOUNT]
     if policy[Y_TAIL] > 0.0 and state[STATUS] == RUNNING:
@@ -243,9 +256,19 @@ def yielding_rollout(state, depth, noise, model, policy):
 
 
 @njit(cache=True)
+def yielding_rollout(state, depth, noise, model, policy):
+    """Discounted return of the yielding rule from ``state`` for at most ``depth`` steps or until terminal, plus
+    (when the policy's tail flag is set and the ego is still running) the free-road tail beyond; ``noise``
+    (depth, n, TRANSITION_NOISE)."""
+    return _yielding_return(state, depth, noise, np.zeros(4, np.uint64), False, model, policy)
+
+
+@njit(cache=True)
 def ttc_leaf(state, depth, rng, data):
-    """``CompiledLeaf.estimate`` of the TTC rollout; ``data`` = (model vector, policy vector)."""
-    return ttc_rollout(state, depth, draw_noise(state, depth, new_stream(rng), data[0]), data[0], data[1])
+    """``CompiledLeaf.estimate`` of the TTC rollout; ``data`` = (model vector, policy vector). Its noise is
+    drawn as the steps read it (:func:`~..planning.kernels.transition_drawn`): the numbers of ``draw_noise``,
+    and none after the rollout ends."""
+    return _ttc_return(state, depth, _NO_NOISE, new_stream(rng), True, data[0], data[1])
 
 
 @njit(cache=True)
@@ -253,7 +276,4 @@ def yielding_leaf(state, depth, rng, data):
     """``CompiledLeaf.estimate`` of the yielding rollout for min(depth, rollout steps) steps plus its tail;
     ``data`` = (model vector, yielding vector, [rollout steps])."""
     steps = min(depth, int(data[2][0]))
-    return yielding_rollout(state, steps, draw_noise(state, steps, new_stream(rng), data[0]), data[0],
-                            data[1])
-
-
+    return _yielding_return(state, steps, _NO_NOISE, new_stream(rng), True, data[0], data[1])
