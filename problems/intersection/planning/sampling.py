@@ -1,8 +1,11 @@
-"""Compiled (numba) sampling of the T-junction's belief: planner state vectors from the IMM tracks' Gaussians.
+"""Compiled (numba) kernels drawing the T-junction's planner states from its belief (``belief.TJunctionBelief``):
+per car a behaviour mode from its track's mode probabilities, then the physical state from that mode's Gaussian.
+Split from ``kernels.py``, which re-exports these names (the belief finds them there).
 
-Split from ``kernels.py`` (which re-exports these names) to keep that file short; the belief (``belief.py``) calls
-them through it. Noise as in ``kernels.py``: standard normals drawn by the caller's Generator, or from one
-``pomdpkit.compiled_random`` stream seeded by it (:func:`sample_states`).
+The state layout is ``state.py``'s. ``sample_state`` reads its normals from an array (the numpy Generator's, the
+reference path); ``sample_states`` draws thousands per decision from a ``pomdpkit.compiled_random`` stream.
+numba's disk cache keys each kernel on this file only: after editing ``pomdpkit/compiled_random.py`` (inlined
+here), delete this package's ``__pycache__/*.nbi`` and ``*.nbc``.
 """
 
 from __future__ import annotations
@@ -12,9 +15,9 @@ import math
 import numpy as np
 from numba import njit
 
-from pomdpkit.compiled_random import new_stream, standard_normal
+from pomdpkit.compiled_random import new_stream, standard_normal, uniform
 
-from .state import CAR_FIELDS, HEADER, MODE, NOISE_MODE, TRANSITION_NOISE
+from .state import CAR_FIELDS, HEADER, MODE, NOISE_MODE
 
 
 @njit(cache=True)
@@ -50,15 +53,30 @@ def sample_state_into(header, means, factors, cumulative, noise, out):
 
 @njit(cache=True)
 def sample_states(header, means, factors, cumulative, count, rng):
-    """``count`` state vectors (count, HEADER + CAR_FIELDS * n) drawn by :func:`sample_state`, their normals from
-    one stream seeded by ``rng``."""
-    n = cumulative.shape[0]
+    """``count`` state vectors (count, HEADER + CAR_FIELDS * n) distributed as :func:`sample_state`'s, drawn from
+    one stream seeded by ``rng``: per car a uniform against the cumulative mode probabilities (not Phi of a normal:
+    the same probabilities, without an erfc), then six normals straight into the sum."""
+    n, M = cumulative.shape
     out = np.empty((count, HEADER + CAR_FIELDS * n))
-    noise = np.empty((n, TRANSITION_NOISE))
+    w = np.empty(6)
     stream = new_stream(rng)
     for k in range(count):
+        for j in range(HEADER):
+            out[k, j] = header[j]
         for i in range(n):
-            for c in range(TRANSITION_NOISE):
-                noise[i, c] = standard_normal(stream)
-        sample_state_into(header, means, factors, cumulative, noise, out[k])
+            u = uniform(stream)
+            mode = M - 1
+            for m in range(M - 1):
+                if u < cumulative[i, m]:
+                    mode = m
+                    break
+            for c in range(6):
+                w[c] = standard_normal(stream)
+            base = HEADER + CAR_FIELDS * i
+            for r in range(6):
+                total = means[i, mode, r]
+                for c in range(6):
+                    total += factors[i, mode, r, c] * w[c]
+                out[k, base + r] = total
+            out[k, base + MODE] = mode
     return out
