@@ -40,7 +40,7 @@ from pomdpkit.compiled_random import standard_normal, uniform
 
 from ..reward import ACCELERATIONS
 from ..visibility import SIGHT_BUILDINGS, SIGHT_SIZE, car_seen
-from .reaction_kernel import N_REACTION, pack_reaction, react
+from .reaction_kernel import N_REACTION, R_ON, pack_reaction, react
 from .sampling import sample_state, sample_state_into, sample_states  # noqa: F401 (the belief's, re-exported)
 from .state import (
     CAR_FIELDS,
@@ -240,13 +240,15 @@ def _store_car(nxt, base, mode, x, vx, ax, y, vy, ay):
 
 
 @njit(cache=True, inline="always")
-def _react_and_hit(state, nxt, base, s, v, ex, ey, e_sin, e_cos, model):
-    """After the car at ``base`` stepped into ``nxt``: its reaction to the ego (``reaction_kernel.react``, 0 unless
-    the block is on; it may rewrite the car's step) and whether it then overlaps the ego. Returns (reward, hit)."""
-    reward = react(state, nxt, base, s, v, ex, ey, e_sin, e_cos, model, REACTION)
-    hit = _hits_ego(nxt[base], nxt[base + 1], nxt[base + 3], nxt[base + 4], ex, ey, e_sin, e_cos,
-                    model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH])
-    return reward, hit
+def _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model):
+    """After the car at ``base`` stepped to (x, vx, y, vy), stored in ``nxt``: its reaction to the ego
+    (``reaction_kernel.react``, only with the block on; it may rewrite the car's step in ``nxt``) and whether it then
+    overlaps the ego. Returns (reward, hit)."""
+    reward = 0.0
+    if model[REACTION + R_ON] != 0.0:  # off, the step stays in registers (read back, ~2x slower rollouts)
+        reward = react(state, nxt, base, s, v, ex, ey, e_sin, e_cos, model, REACTION)
+        x, vx, y, vy = nxt[base], nxt[base + 1], nxt[base + 3], nxt[base + 4]
+    return reward, _hits_ego(x, vx, y, vy, ex, ey, e_sin, e_cos, model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH])
 
 
 @njit(cache=True, inline="always")
@@ -272,7 +274,7 @@ def transition_into(state, action_index, noise, model, nxt):
         x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, noise[i, 0], noise[i, 1], noise[i, 2],
                                          noise[i, 3], noise[i, 4], noise[i, 5])
         _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
-        car_reward, hit = _react_and_hit(state, nxt, base, s, v, ex, ey, e_sin, e_cos, model)
+        car_reward, hit = _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model)
         reward, collided = reward + car_reward, collided or hit
     return _settle(state, nxt, s, v, a, collided, reward, model)
 
@@ -299,7 +301,7 @@ def transition_drawn(state, action_index, stream, model, nxt):
                                          _normal_if(stream, model, u + 3), _normal_if(stream, model, u + 4),
                                          _normal_if(stream, model, u + 5))
         _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
-        car_reward, hit = _react_and_hit(state, nxt, base, s, v, ex, ey, e_sin, e_cos, model)
+        car_reward, hit = _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model)
         reward, collided = reward + car_reward, collided or hit
     return _settle(state, nxt, s, v, a, collided, reward, model)
 
