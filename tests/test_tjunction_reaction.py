@@ -196,3 +196,27 @@ def test_the_courteous_planner_plans_with_reacting_drivers_and_the_cost_and_its_
     assert other.problem.reward_model.comfortable_braking == 0.5 and other.problem.reaction == COURTEOUS.reaction
     # the leaf estimator is bound to the reacting model too: its rollouts step reacting drivers
     assert np.array_equal(other.solver.rollout.compiled_leaf.data[0], other.problem._model_vector)
+
+
+@pytest.mark.parametrize("turn", ["left", "right"])
+def test_the_searchs_drawn_step_reacts_exactly_as_the_transition_on_drawn_noise(turn):
+    """The reaction runs in the compiled search's step too (``search_kernels.search_step`` through
+    ``transition_drawn``): the same state and reward bit for bit as ``transition_into`` on ``draw_noise``'s numbers
+    from a stream of the same seed, and on many scenes not the step of drivers who ignore the ego."""
+    from pomdpkit.compiled_random import seeded_stream
+    from pomdpkit.problems.intersection.planning import search_kernels as S
+
+    on, off = MODELS[turn, True, True]._model_vector, MODELS[turn, False, False]._model_vector
+    rng = np.random.default_rng(17)
+    reacted = 0
+    for trial in range(300):
+        state = lane_state(rng, 4, MODELS[turn, True, True]).vector
+        action = int(rng.integers(4))
+        expected = np.empty_like(state)
+        reward = K.transition_into(state, action, K.draw_noise(state, 1, seeded_stream(trial), on)[0], on, expected)
+        drawn, ignoring = np.empty_like(state), np.empty_like(state)
+        assert S.search_step(state, action, seeded_stream(trial), (on,), drawn)[0] == reward
+        np.testing.assert_array_equal(drawn, expected)
+        S.search_step(state, action, seeded_stream(trial), (off,), ignoring)
+        reacted += not np.array_equal(drawn, ignoring)
+    assert reacted > 30

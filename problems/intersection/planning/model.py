@@ -208,9 +208,10 @@ class TJunction(POMDP):
     def compiled_model(self) -> CompiledModel | None:
         """The model as compiled kernels (``pomdpkit.compiled``) for the compiled POMCP-DPW; None without numba
         or with ``use_kernels=False``."""
-        kernels = self._kernels
-        if kernels is None:
+        if self._kernels is None:
             return None
+        from . import search_kernels as kernels  # numba is installed: _kernels imported
+
         return CompiledModel(step=kernels.search_step, is_terminal=kernels.search_is_terminal,
                              data=(self._model_vector,), actions=ACCELERATIONS, sample_states=_sample_vectors,
                              from_vector=_state_of_vector, observe=kernels.search_observe,
