@@ -172,10 +172,10 @@ def test_planner_rarely_picks_an_action_that_collides_with_certainty(ego_s, ego_
 
     Checked on ``improved_planner`` over 30 seeds: at most 6 (20 %) may pick a doomed action. It is not never: with
     c = 20 against a collision cost of 2000 each alternative is visited once, so one rollout decides an action,
-    and a noisy rollout can make accelerating collide in that one sample. Measured over seeds 0-149 on the last
-    two scenes: 10 and 14 doomed picks with a fresh stream per kernel call (before the one stream per search),
-    17 and 17 after; seeds 0 and 1, which this test used to check alone, happened to pass before and seed 1
-    fails after."""
+    and a noisy rollout can make accelerating collide in that one sample. Measured over seeds 0-149 on the three
+    scenes at 891846f: 23, 17 and 18 doomed picks (seeds 0-29: 6, 5 and 5, the first at this test's bound); with
+    the draws of before the one stream per search, 10 and 14 on the last two. Seeds 0 and 1, which this test used
+    to check alone, happened to pass then."""
     scene = state(ego_s=ego_s, ego_v=ego_v, cars=[[car_x, 12.0, 0, -1.6, 0, 0]])
     doomed = {a for a in PROBLEM.actions() if certain_collision(PROBLEM, scene, a)}
     assert doomed == {-4.0, -2.0, 0.0}  # the scene is what it claims: only accelerating can escape
