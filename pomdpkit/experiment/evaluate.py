@@ -156,5 +156,7 @@ def evaluate(problem_or_env: Any, policy: Any, episodes: int = 100, max_steps: i
         saved = run_into_file(out, config, __version__, tasks, function, executor,
                               check_record=task_check([CELL], run="this evaluation"), notify=notify,
                               elsewhere="another --out file", label=label, progress=progress, on_record=keep)
-        records = {r["episode"]: EpisodeRecord.from_record(r) for r in saved if r["episode"] < episodes}
+        for record in saved:  # the episodes finished earlier; this run's are already kept
+            if record["episode"] < episodes and record["episode"] not in records:
+                records[record["episode"]] = EpisodeRecord.from_record(record)
     return Evaluation(tuple(records[i] for i in range(episodes)))
