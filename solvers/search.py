@@ -28,7 +28,7 @@ import numpy as np
 
 from pomdpkit import POMDP
 
-from .estimators import SpaceSampler, has_terminal_states
+from .estimators import ConstantValue, SpaceSampler, has_terminal_states
 from .export import TreeView
 from .params import SearchParams, SearchShape
 from .planner import OnlinePlanner, state_sampler
@@ -155,9 +155,11 @@ class TreeSearchPlanner(OnlinePlanner):
         h_low, h_high = tree.h_low, tree.h_high
         a_visits, a_value, a_action = tree.a_visits, tree.a_value, tree.a_action
         a_children, a_outcomes = tree.a_children, tree.a_outcomes
-        add_observation, expand = tree.add_observation, self._expand
+        add_observation, add_actions = tree.add_observation, tree.add_actions
+        actions, init_n, init_q = self.actions, self.shape.init_n, self.shape.init_q
         widen_actions = self._widen_actions if self.next_action is not None else None
         shape, problem, rng, leaf = self.shape, self.problem, self.rng, self.estimate_leaf
+        constant = leaf.value if type(leaf) is ConstantValue else None  # a number, not a call per simulation
         select = shape.criterion.selector(tree)
         step, reward_of = problem.step, (problem.reward if self.explicit_reward else None)
         is_terminal = problem.is_terminal if has_terminal_states(problem) else None
@@ -181,7 +183,7 @@ class TreeSearchPlanner(OnlinePlanner):
                 if widen_actions is not None:
                     widen_actions(tree, h, state)
                 elif not h_actions[h]:
-                    expand(tree, h)
+                    add_actions(h, actions, init_n, init_q)
                 chosen = select(h)
                 action = a_action[chosen]
                 d += 1
@@ -190,7 +192,7 @@ class TreeSearchPlanner(OnlinePlanner):
                     path.append((h, chosen, reward))
                     if not grow:  # rollout-only: straight to the leaf
                         if d < depth and (is_terminal is None or not is_terminal(next_state)):
-                            value = leaf(next_state, depth - d, rng)
+                            value = leaf(next_state, depth - d, rng) if constant is None else constant
                         break
                     branches = a_children[chosen]
                     try:
@@ -209,7 +211,7 @@ class TreeSearchPlanner(OnlinePlanner):
                             h_rewards[child].append(reward)
                             h_cumulative[child].append(float(density(action, next_state).pdf(observation)))
                         if d < depth and (is_terminal is None or not is_terminal(next_state)):
-                            value = leaf(next_state, depth - d, rng)
+                            value = leaf(next_state, depth - d, rng) if constant is None else constant
                         break
                     h_particles[child].append(next_state)
                     if weighted:
