@@ -10,6 +10,7 @@ from pomdpkit.problems.intersection.experiments.definitions import EXPERIMENTS, 
 from pomdpkit.problems.intersection.experiments.rows import ROWS, TTCRow, configured_row, make_policy
 from pomdpkit.problems.intersection.policies.baselines import IDMParameters, StopLineYield
 from pomdpkit.problems.intersection.policies.parameters import INLINE, parameters, settings_of, with_settings
+from pomdpkit.problems.intersection.policies.safety import SafetyCheck
 
 TABLES = EXPERIMENTS["tables"]
 CELLS = {p: next(c for c in TABLES.cells if c["policy"] == p) for p in ("pomcp", "pomcp-improved", "pomcpow", "ttc")}
@@ -39,6 +40,7 @@ def test_the_paper_row_runs_the_paper_planner_and_the_improved_row_the_improved_
     assert paper.solver.depth == 15 and type(paper.solver.rollout).__name__ == "TTCRolloutEstimator"
     assert improved.solver.depth == 40 and type(improved.solver.rollout).__name__ == "YieldingRolloutEstimator"
     assert not isinstance(paper, StopLineYield) and improved.threshold == 4.5
+    assert isinstance(improved.planner, SafetyCheck) and not isinstance(pomcpow.planner, SafetyCheck)
     assert type(pomcpow.solver).__name__ == "POMCPOWSolver" and pomcpow.solver.tree_queries == 2000
     assert (pomcpow.solver.depth, pomcpow.threshold) == (40, 4.5)
     assert ROWS["pomcp"].record(problem)["backend"] == paper.backend in ("python", "numba")  # "auto" resolved
@@ -105,7 +107,8 @@ TTC_CASES = [("ttc", "consecutive_checks", 3)] + [("ttc", f"idm.{f.name}", _chan
 CASES = (YIELDING_CASES + TTC_ROLLOUT_CASES + TTC_CASES
          + [("pomcp-improved", "rollout.rollout_steps", 20), ("pomcp-improved", "stop_line_threshold", 3.0),
             ("pomcp", "stop_line_threshold", 3.0), ("pomcpow", "rollout.lookahead", 40.0),
-            ("pomcpow", "stop_line_threshold", None)]
+            ("pomcpow", "stop_line_threshold", None), ("pomcp-improved", "safety_check", False),
+            ("pomcpow", "safety_check", True)]
          + _solver_fields("pomcp-improved") + _solver_fields("pomcp") + _solver_fields("pomcpow"))
 
 

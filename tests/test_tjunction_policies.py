@@ -167,20 +167,19 @@ def certain_collision(problem, scene, first_action, continuations=3, tail=16):
 
 
 @pytest.mark.parametrize("ego_s, ego_v, car_x", [(13.0, 4.0, -22.0), (14.0, 5.0, -18.0), (15.0, 4.0, -18.0)])
-def test_planner_rarely_picks_an_action_that_collides_with_certainty(ego_s, ego_v, car_x):
+def test_planner_never_picks_an_action_that_collides_with_certainty(ego_s, ego_v, car_x):
     """The ego is entering the near lane with a car coming: braking or holding the speed cannot avoid it.
 
-    Checked on ``improved_planner`` over 30 seeds: at most 6 (20 %) may pick a doomed action. It is not never: with
-    c = 20 against a collision cost of 2000 each alternative is visited once, so one rollout decides an action,
-    and a noisy rollout can make accelerating collide in that one sample. Measured over seeds 0-149 on the three
-    scenes at 891846f: 23, 17 and 18 doomed picks (seeds 0-29: 6, 5 and 5, the first at this test's bound); with
-    the draws of before the one stream per search, 10 and 14 on the last two. Seeds 0 and 1, which this test used
-    to check alone, happened to pass then."""
+    Checked on ``improved_planner`` over 150 seeds: none may pick a doomed action. Its search alone does (with c = 20
+    against a collision cost of 2000 each alternative is visited about once, and one noisy simulation decides it):
+    with ``safety_check=False``, 21, 20 and 23 of seeds 0-149 on the three scenes (1, 4 and 5 of seeds 0-29;
+    ``python benchmarks/doomed_picks.py --set safety_check=False``); the safety check (``policies/safety.py``)
+    replaces those picks."""
     scene = state(ego_s=ego_s, ego_v=ego_v, cars=[[car_x, 12.0, 0, -1.6, 0, 0]])
     doomed = {a for a in PROBLEM.actions() if certain_collision(PROBLEM, scene, a)}
     assert doomed == {-4.0, -2.0, 0.0}  # the scene is what it claims: only accelerating can escape
-    picks = [improved_planner(PROBLEM, seed=seed).action(belief_of(scene)) for seed in range(30)]
-    assert sum(action in doomed for action in picks) <= 6, picks
+    picks = [improved_planner(PROBLEM, seed=seed).action(belief_of(scene)) for seed in range(150)]
+    assert not any(action in doomed for action in picks), picks
 
 
 def test_the_compiled_leaves_are_their_rollouts_on_draw_noise_bit_for_bit():

@@ -42,7 +42,8 @@ from .rows import PLANNER_ROWS, POLICIES, ROWS, SETTINGS_GROUPS
 SETTINGS_HELP = ("override a setting, GROUP.KEY=VALUE with GROUP planner (every planner row: pomcp, "
                  "pomcp-improved, pomcpow, courteous), a policy's name (that row only, over planner.*), problem "
                  "(the planning model) or env (the SUMO world). A planner KEY is a parameter of its solver "
-                 "(POMCP-DPW or POMCPOW), stop_line_threshold (None: no stop-line rule) or rollout.NAME, a "
+                 "(POMCP-DPW or POMCPOW), stop_line_threshold (None: no stop-line rule), safety_check (False: no "
+                 "replacing of a doomed action) or rollout.NAME, a "
                  "parameter of the row's rollout (pomcp: threshold, max_acceleration, desired_speed, delta; "
                  "pomcp-improved, pomcpow and courteous: the YieldingParameters fields and rollout_steps), and for "
                  "courteous imposed_braking, comfortable_braking and reaction.NAME (the DriverReaction fields); a "
@@ -51,7 +52,8 @@ SETTINGS_HELP = ("override a setting, GROUP.KEY=VALUE with GROUP planner (every 
 POLICIES_HELP = {
     "pomcp": "POMCP-DPW with the paper's parameters (paper_planner)",
     "pomcp-improved": "the planner beyond the paper (improved_planner: yielding rollout with a free-road tail, "
-                      "depth 40, stop-line yield rule); the report adds its paired difference in time to cross "
+                      "depth 40, stop-line yield rule, safety check of its action); the report adds its paired "
+                      "difference in time to cross "
                       "against ttc and pomcp on the same traffic (the paper has no numbers for it)",
     "pomcpow": "POMCPOW with the improved planner's configuration (pomcpow_planner: 2000 queries, yielding rollout, "
                "depth 40, stop-line yield rule; observation nodes hold weighted beliefs); the report adds its "

@@ -10,7 +10,8 @@ is the policy's kind and whose fields are its parameters (``policies/parameters.
 
 Settings, ``--set GROUP.KEY=VALUE``: ``planner.KEY`` applies to every planner row, ``ROW.KEY`` to that row only (and
 wins over ``planner.KEY``). KEY is any setting of the row: for a planner a parameter of its solver (``tree_queries``,
-``depth``, ...), ``stop_line_threshold`` (None: no stop-line rule) or ``rollout.NAME``, a parameter of its leaf
+``depth``, ...), ``stop_line_threshold`` (None: no stop-line rule), ``safety_check`` (False: no replacing of a
+doomed action, ``safety.SafetyCheck``) or ``rollout.NAME``, a parameter of its leaf
 estimator (the paper's TTC rollout: ``threshold`` and the IDM's; the yielding rollout: the ``YieldingParameters``
 fields and ``rollout_steps``); for TTC ``consecutive_checks`` or an IDM parameter. A bad KEY is refused naming the
 valid ones. In Python the settings are nested: ``{"pomcp-improved": {"rollout": {"lookahead": 40}}}``.

@@ -20,6 +20,7 @@ from ..planning.reaction import DriverReaction
 from .baselines import StopLineYield
 from .parameters import INLINE, Row
 from .rollouts import TTCRolloutEstimator, YieldingRolloutEstimator
+from .safety import SafetyCheck
 
 
 def _optional_threshold(instance, attribute, value) -> None:
@@ -33,13 +34,16 @@ def _optional_threshold(instance, attribute, value) -> None:
 class PlannerRow(Row):
     """A planner as data: ``solver``, a solver configuration (``make_solver``'s value) whose ``rollout`` is a
     leaf estimator not yet bound to a problem, and ``stop_line_threshold`` (s), the TTC gap check of
-    :class:`StopLineYield` around the planner (None: none). Its settings are the solver's parameters (its seed
-    aside), ``rollout`` (the estimator's parameters) and ``stop_line_threshold`` (see ``parameters.py``)."""
+    :class:`StopLineYield` around the planner (None: none), and ``safety_check``, whether the planner's action goes
+    through :class:`SafetyCheck` (an action that collides on every noise-free continuation is replaced). Its
+    settings are the solver's parameters (its seed aside), ``rollout`` (the estimator's parameters),
+    ``stop_line_threshold`` and ``safety_check`` (see ``parameters.py``)."""
 
     per_episode = ("seed", "rng")  # from each episode's seed
 
     solver: Any = attrs.field(metadata=INLINE)
     stop_line_threshold: float | None = attrs.field(default=None, validator=_optional_threshold)
+    safety_check: bool = attrs.field(default=False, validator=attrs.validators.instance_of(bool))
 
     def record(self, problem) -> dict[str, Any]:
         """The row's parameters with ``backend`` as the planner on ``problem`` runs it ("numba" or "python", what
@@ -55,6 +59,8 @@ class PlannerRow(Row):
     def build(self, problem, seed: int | None = None):
         """The planner (a ``pomdpkit.Policy``) for ``problem``, seeded with ``seed``."""
         planner = self.bound(problem, seed).solve(problem)
+        if self.safety_check:
+            planner = SafetyCheck(planner, problem)
         if self.stop_line_threshold is None:
             return planner
         return StopLineYield(planner, problem, self.stop_line_threshold)
@@ -99,15 +105,17 @@ PAPER = PlannerRow(
 )
 """POMCP-DPW with the paper's parameters (Table II) and the compiled TTC rollout; the experiments' ``pomcp`` row."""
 
-IMPROVED = PAPER.with_settings({"depth": 40, "rollout": YieldingRolloutEstimator(), "stop_line_threshold": 4.5},
-                               "IMPROVED")
+IMPROVED = PAPER.with_settings({"depth": 40, "rollout": YieldingRolloutEstimator(), "stop_line_threshold": 4.5,
+                                "safety_check": True}, "IMPROVED")
 """POMCP-DPW beyond the paper (issue 6): the paper's planner (Table II's k, alpha, c, 2000 queries) with
 
 - the yielding rollout and its free-road tail as the leaf value (``YieldingRolloutEstimator``): the goal,
   35 m away on the left turn, lies beyond the paper's 15 steps from rest, so without the tail every action
   had the same value and ties decided;
 - depth 40, so that every simulation ends in the tail (the search stops at depth without a leaf value);
-- the stop-line yield rule (:class:`StopLineYield`, 4.5 s).
+- the stop-line yield rule (:class:`StopLineYield`, 4.5 s);
+- the safety check of its action (:class:`SafetyCheck`, issue 16): with c = 20 each alternative root action gets
+  about one simulation, and one noisy simulation made it pick braking in the lane of a car about to hit it.
 
 The experiments' ``pomcp-improved`` row; its measured results against TTC and :data:`PAPER` are in the README
 (Reproducing the paper)."""
