@@ -145,15 +145,16 @@ def noiseless_step(problem, state, action):
 def test_a_car_in_the_ego_footprint_collides_and_costs_the_collision_penalty():
     p = PROBLEMS["left"]
     # the ego waits with its front bumper on the stop line (0, -6.4): its centre is at (1.6, -8.9)
-    state = scene(cars=[[1.6, 0.0, 0.0, -8.9 + 4.0, 0.0, 0.0]])
+    # (the cars of these scenes drive north at 0.5 m/s: a stopped car's footprint lies along the main road)
+    state = scene(cars=[[1.6, 0.0, 0.0, -8.9 + 4.0, 0.5, 0.0]])
     nxt, _, _, reward = noiseless_step(p, state, 0.0)
     assert nxt[4] == COLLIDED and reward == pytest.approx(-4.99 - 2000.0)
     # an eastbound car in its lane passing in front is clear of the waiting ego
     state = scene(cars=[[1.6, 10.0, 0.0, -1.6, 0.0, 0.0]])
     nxt, _, _, reward = noiseless_step(p, state, 0.0)
     assert nxt[4] == RUNNING and reward == pytest.approx(-4.99)
-    # the margin counts: 0.5 m margin, bumpers 0.3 m apart -> collision; without margin -> none
-    gap_state = scene(cars=[[1.6, 0.0, 0.0, -6.4 + 0.3 + 2.5, 0.0, 0.0]])
+    # the margin counts: 0.5 m margin, bumpers 0.3 m apart (0.425 m after the step) -> collision; without -> none
+    gap_state = scene(cars=[[1.6, 0.0, 0.0, -6.4 + 0.3 + 2.5, 0.5, 0.0]])
     assert noiseless_step(p, gap_state, 0.0)[0][4] == COLLIDED
     assert noiseless_step(TJunction(collision_margin=0.0, use_kernels=False), gap_state, 0.0)[0][4] == RUNNING
 

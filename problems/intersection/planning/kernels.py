@@ -65,6 +65,7 @@ SIGMA_POSITION, SIGMA_SPEED, SENSOR_RANGE, COLLISION_REWARD, GOAL_REWARD, PATH_L
 ACTION_COSTS = 12  # four entries, in the order of ACCELERATIONS
 ACCELERATION_VALUES = 16  # four entries: ACCELERATIONS
 N_PARAMS = 20
+STOPPED_SPEED = 0.1  # m/s: below it a car's footprint lies along its lane (``_hits_ego``)
 THRESHOLDS = N_PARAMS
 CV_PROBABILITY = THRESHOLDS + 2
 DYNAMICS = CV_PROBABILITY + 2
@@ -229,7 +230,9 @@ def _hits_ego(x, vx, y, vy, ex, ey, e_sin, e_cos, half_length, half_width):
     if dx * dx + dy * dy > 4.0 * (half_length * half_length + half_width * half_width):
         return False  # farther apart than the circumscribed diameter: no heading needed
     speed = math.sqrt(vx * vx + vy * vy)
-    c_sin, c_cos = (vx / speed, vy / speed) if speed > 0.0 else (0.0, 1.0)  # heading atan2(vx, vy)
+    # a (nearly) stopped car lies along its lane: its velocity's direction is noise, and turned it would reach
+    # across the junction
+    c_sin, c_cos = (vx / speed, vy / speed) if speed > STOPPED_SPEED else (1.0, 0.0)  # heading atan2(vx, vy)
     return footprints_overlap(ex, ey, e_sin, e_cos, x, y, c_sin, c_cos, half_length, half_width)
 
 

@@ -65,6 +65,12 @@ def car_headings(cars: np.ndarray) -> np.ndarray:
     return np.arctan2(cars[:, 1], cars[:, 4])
 
 
+def footprint_headings(cars: np.ndarray, stopped_speed: float = 0.1) -> np.ndarray:
+    """Heading of each car's footprint (n,): :func:`car_headings`, but along the lanes (east, pi / 2) for a car
+    slower than ``stopped_speed`` (m/s), whose velocity's direction is noise."""
+    return np.where(np.hypot(cars[:, 1], cars[:, 4]) > stopped_speed, car_headings(cars), math.pi / 2)
+
+
 def switch_modes(modes: np.ndarray, thresholds: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """Next modes (n,): a car in mode m goes to CV when its standard normal is below thresholds[m] =
     Phi^-1(switching[m, CV]) (``MotionModel.switch_thresholds``), else to CA."""
@@ -117,7 +123,7 @@ def reference_transition(problem, vector: np.ndarray, action: float,
     ego_x, ego_y, ego_theta = ego_centre(problem, s)
     half_length = g.car_length / 2 + problem.collision_margin / 2
     half_width = g.car_width / 2 + problem.collision_margin / 2
-    headings = car_headings(cars)
+    headings = footprint_headings(cars)
     collided = any(
         rectangles_overlap((ego_x, ego_y), ego_theta, (c[0], c[3]), h, half_length, half_width)
         for c, h in zip(cars, headings, strict=True)
