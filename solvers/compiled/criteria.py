@@ -10,6 +10,13 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
+
+# ln n for the visit counts a node mostly has: a lookup instead of a libm call at every node visit (~8 % of a
+# Tiger search). The values are math.log's, which numba's log calls too, so a choice never depends on the table;
+# 2**14 entries (128 kB) cover every node but the busiest few, which take the call.
+_LOG_SIZE = 1 << 14
+_LOG = np.array([0.0, 0.0] + [math.log(n) for n in range(2, _LOG_SIZE)])
 
 
 @numba.njit(cache=True)
@@ -35,7 +42,7 @@ def round_robin(h, first, n_actions, h_visits, h_low, h_high, a_visits, a_value,
 
 @numba.njit(cache=True)
 def _upper_bound(first, n_actions, n_h, a_visits, a_value, c):
-    log_n = math.log(n_h) if n_h > 1 else 0.0
+    log_n = _LOG[n_h] if n_h < _LOG_SIZE else math.log(n_h)
     chosen, best = first, -math.inf
     for a in range(first, first + n_actions):
         n = a_visits[a]

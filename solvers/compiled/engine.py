@@ -100,25 +100,24 @@ def _draw_by_weight(h, stream, h_head, h_count, h_weight, p_next, p_weight):
     return p
 
 
-@numba.njit(cache=False)  # takes functions: not cached (module docstring)
+# Compiled without numba's reference counting (``_nrt=False``: it allocates nothing): a function taking arrays
+# otherwise counts a reference to each of them (the model's data tuple's included) in and out at every call, and
+# the rollout is called once per simulation; inlined (``inline="always"``) it pays the same counts at its call
+# site, ~7 % of a Tiger search against ~4 % for this call (both measured against the loop written out in search).
+@numba.njit(cache=False, _nrt=False)  # takes functions: not cached (module docstring)
 def random_rollout(step, is_terminal, data, state, steps, n_actions, gamma, stream, here, there):
     """Discounted return of uniformly random actions from ``state`` for at most ``steps`` steps or until terminal;
-    ``here`` and ``there`` are two state buffers that the steps alternate between (no allocation). AR-DESPOT's
-    default policy; :func:`search` writes the same loop out (why: there)."""
-    # two steps per pass, rather than swapping the buffers' names: a swap costs four reference counts per step
-    here[:] = state
+    ``here`` and ``there`` are two state buffers that the steps alternate between (no allocation; ``state`` may be
+    ``here`` itself). The one random rollout: :func:`search`'s random leaf and AR-DESPOT's default policy."""
+    for j in range(here.shape[0]):
+        here[j] = state[j]
     total, weight, k = 0.0, 1.0, 0
     while k < steps and not is_terminal(here, data):
         reward, _ = step(here, integers(stream, n_actions), stream, data, there)
         total += weight * reward
         weight *= gamma
         k += 1
-        if k == steps or is_terminal(there, data):
-            break
-        reward, _ = step(there, integers(stream, n_actions), stream, data, here)
-        total += weight * reward
-        weight *= gamma
-        k += 1
+        here, there = there, here
     return total
 
 
@@ -229,20 +228,8 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
                         a_arrivals[chosen] += 1
                     if d < depth and not is_terminal(here, model_data):
                         if leaf_kind == LEAF_RANDOM:
-                            # random_rollout's loop, written out: a call would count a reference to each of
-                            # its arrays in and out, once per simulation (~0.1 us, a sixth of a Tiger query)
-                            value, weight, k = 0.0, 1.0, 0
-                            while k < depth - d and not is_terminal(here, model_data):
-                                reward, _ = rollout_step(here, integers(stream, n_actions), stream, model_data, there)
-                                value += weight * reward
-                                weight *= gamma
-                                k += 1
-                                if k == depth - d or is_terminal(there, model_data):
-                                    break
-                                reward, _ = rollout_step(there, integers(stream, n_actions), stream, model_data, here)
-                                value += weight * reward
-                                weight *= gamma
-                                k += 1
+                            value = random_rollout(rollout_step, is_terminal, model_data, here, depth - d,
+                                                   n_actions, gamma, stream, here, there)
                         elif leaf_kind == LEAF_ESTIMATE:
                             value = estimate(here, depth - d, stream, leaf_data)
                         else:
