@@ -103,7 +103,8 @@ def _draw_by_weight(h, stream, h_head, h_count, h_weight, p_next, p_weight):
 # Compiled without numba's reference counting (``_nrt=False``: it allocates nothing): a function taking arrays
 # otherwise counts a reference to each of them (the model's data tuple's included) in and out at every call, and
 # the rollout is called once per simulation; inlined (``inline="always"``) it pays the same counts at its call
-# site, ~7 % of a Tiger search against ~4 % for this call (both measured against the loop written out in search).
+# site. Without them the buffers swap for free. Measured against the loop written out in the search: ~7 % of a
+# Tiger search inlined, ~2.5 % for this call.
 @numba.njit(cache=False, _nrt=False)  # takes functions: not cached (module docstring)
 def random_rollout(step, is_terminal, data, state, steps, n_actions, gamma, stream, here, there):
     """Discounted return of uniformly random actions from ``state`` for at most ``steps`` steps or until terminal;
