@@ -240,15 +240,23 @@ def _store_car(nxt, base, mode, x, vx, ax, y, vy, ay):
 
 
 @njit(cache=True, inline="always")
-def _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model):
+def _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model, reactive):
     """After the car at ``base`` stepped to (x, vx, y, vy), stored in ``nxt``: its reaction to the ego
     (``reaction_kernel.react``, only with the block on; it may rewrite the car's step in ``nxt``) and whether it then
-    overlaps the ego. Returns (reward, hit)."""
+    overlaps the ego. Returns (reward, hit). ``reactive`` False (a literal): the block is known to be off, and the
+    reaction's code is left out of the compiled step."""
     reward = 0.0
-    if model[REACTION + R_ON] != 0.0:  # off, the step stays in registers (read back, ~2x slower rollouts)
+    if reactive and model[REACTION + R_ON] != 0.0:  # off, the step stays in registers (read back, ~2x slower)
         reward = react(state, nxt, base, s, v, ex, ey, e_sin, e_cos, model, REACTION)
         x, vx, y, vy = nxt[base], nxt[base + 1], nxt[base + 3], nxt[base + 4]
     return reward, _hits_ego(x, vx, y, vy, ex, ey, e_sin, e_cos, model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH])
+
+
+def reacts(model: np.ndarray) -> bool:
+    """Whether the model vector's drivers react to the ego or their braking costs (its reaction block is on):
+    False lets a caller pick the kernels compiled without the reaction (``*_ignoring``, :func:`transition_drawn_as`),
+    which give the same numbers."""
+    return bool(model[REACTION + R_ON] != 0.0)
 
 
 @njit(cache=True, inline="always")
@@ -274,7 +282,7 @@ def transition_into(state, action_index, noise, model, nxt):
         x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, noise[i, 0], noise[i, 1], noise[i, 2],
                                          noise[i, 3], noise[i, 4], noise[i, 5])
         _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
-        car_reward, hit = _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model)
+        car_reward, hit = _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model, True)
         reward, collided = reward + car_reward, collided or hit
     return _settle(state, nxt, s, v, a, collided, reward, model)
 
@@ -289,6 +297,14 @@ def _normal_if(stream, model, used):
 def transition_drawn(state, action_index, stream, model, nxt):
     """:func:`transition_into` drawing its noise from ``stream`` as it goes, exactly the numbers and in the order
     of one step of :func:`draw_noise` (so both give the same state bit for bit), with no noise array."""
+    return transition_drawn_as(state, action_index, stream, model, nxt, True)
+
+
+@njit(cache=True, inline="always")
+def transition_drawn_as(state, action_index, stream, model, nxt, reactive):
+    """:func:`transition_drawn`, or, ``reactive`` False (a literal), the same numbers for a model whose drivers
+    ignore the ego (``reacts(model)`` False) compiled without the reaction: its code in the car step costs the
+    rollouts ~1.2x even when off."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
     s, v, a, ex, ey, e_sin, e_cos = _next_ego(state, action_index, model)
     collided, reward = False, model[ACTION_COSTS + action_index]
@@ -301,7 +317,8 @@ def transition_drawn(state, action_index, stream, model, nxt):
                                          _normal_if(stream, model, u + 3), _normal_if(stream, model, u + 4),
                                          _normal_if(stream, model, u + 5))
         _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
-        car_reward, hit = _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model)
+        car_reward, hit = _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model,
+                                         reactive)
         reward, collided = reward + car_reward, collided or hit
     return _settle(state, nxt, s, v, a, collided, reward, model)
 

@@ -212,7 +212,8 @@ class TJunction(POMDP):
             return None
         from . import search_kernels as kernels  # numba is installed: _kernels imported
 
-        return CompiledModel(step=kernels.search_step, is_terminal=kernels.search_is_terminal,
+        step = kernels.search_step if self._kernels.reacts(self._model_vector) else kernels.search_step_ignoring
+        return CompiledModel(step=step, is_terminal=kernels.search_is_terminal,
                              data=(self._model_vector,), actions=ACCELERATIONS, sample_states=_sample_vectors,
                              from_vector=_state_of_vector, observe=kernels.search_observe,
                              observation_log_likelihood=kernels.search_log_likelihood)

@@ -18,18 +18,14 @@ from numba import njit
 from pomdpkit.compiled_random import standard_normal
 
 from ..visibility import car_seen
-from .kernels import SIGHT, SIGMA_POSITION, SIGMA_SPEED, sensor, transition_drawn
+from .kernels import SIGHT, SIGMA_POSITION, SIGMA_SPEED, sensor, transition_drawn_as
 from .state import CAR_FIELDS, HEADER, RUNNING, STATUS
 
 
-@njit(cache=True)
-def search_step(state, action_index, stream, data, out):
-    """``CompiledModel.step``: the transition, its noise drawn from ``stream``, written into ``out``; ``data`` =
-    (model vector,). The observation key is -1 (continuous) while the ego sees a car (observed with noise), else
-    0: the ego alone is observed, exactly, so such observations from one history are all equal."""
-    model = data[0]
+@njit(cache=True, inline="always")
+def _search_step(state, action_index, stream, model, out, reactive):
     n = (state.shape[0] - HEADER) // CAR_FIELDS
-    reward = transition_drawn(state, action_index, stream, model, out)
+    reward = transition_drawn_as(state, action_index, stream, model, out, reactive)
     key = 0
     sx, sy = sensor(out, model)
     for i in range(n):
@@ -38,6 +34,21 @@ def search_step(state, action_index, stream, data, out):
             key = -1
             break
     return reward, key
+
+
+@njit(cache=True)
+def search_step(state, action_index, stream, data, out):
+    """``CompiledModel.step``: the transition, its noise drawn from ``stream``, written into ``out``; ``data`` =
+    (model vector,). The observation key is -1 (continuous) while the ego sees a car (observed with noise), else
+    0: the ego alone is observed, exactly, so such observations from one history are all equal."""
+    return _search_step(state, action_index, stream, data[0], out, True)
+
+
+@njit(cache=True)
+def search_step_ignoring(state, action_index, stream, data, out):
+    """:func:`search_step` for a model whose drivers ignore the ego (``kernels.reacts`` False): the same numbers,
+    compiled without the reaction."""
+    return _search_step(state, action_index, stream, data[0], out, False)
 
 
 @njit(cache=True)

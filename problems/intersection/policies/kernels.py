@@ -31,7 +31,8 @@ from ..planning.kernels import (
     advance_ego,
     path_frame,
     path_pose,
-    transition_drawn,
+    reacts,
+    transition_drawn_as,
     transition_into,
 )
 from ..planning.state import CAR_FIELDS, EGO_S, EGO_V, HEADER, RUNNING, STATUS
@@ -96,19 +97,34 @@ def ttc_action(state, model, policy):
 
 
 @njit(cache=True, inline="always")
-def _ttc_return(state, depth, noise, stream, drawn, model, policy):
+def _step(state, t, action, noise, stream, drawn, reactive, model, nxt):
+    """One rollout step from ``state`` into ``nxt``, its noise ``noise[t]`` or, ``drawn``, from ``stream``; with
+    ``reactive`` False (a literal) the transition without the drivers' reaction (the model's block is off)."""
+    if not drawn:
+        return transition_into(state, action, noise[t], model, nxt)
+    return transition_drawn_as(state, action, stream, model, nxt, reactive)
+
+
+# The rollouts step from ``here`` into ``there`` and copy it back, rather than swap the two names each step: a
+# swap counts four references in and out (numba's atomic reference counts measured ~20 % of a decision), a copy of
+# the ~50 floats costs a few ns; two steps a pass without a copy would compile each step twice (3x the compile time).
+@njit(cache=True, inline="always")
+def _copy(source, target):
+    for j in range(source.shape[0]):
+        target[j] = source[j]
+
+
+@njit(cache=True, inline="always")
+def _ttc_return(state, depth, noise, stream, drawn, reactive, model, policy):
     """:func:`ttc_rollout` with each step's noise from ``noise`` or, ``drawn``, from ``stream`` as it is read."""
     total, weight = 0.0, 1.0
-    state, spare = state.copy(), np.empty_like(state)  # two buffers, swapped each step: no allocation per step
+    here, there = state.copy(), np.empty_like(state)  # two buffers: no allocation per step
     for t in range(depth):
-        if state[STATUS] != RUNNING:
+        if here[STATUS] != RUNNING:
             break
-        action = ttc_action(state, model, policy)
-        if drawn:
-            total += weight * transition_drawn(state, action, stream, model, spare)
-        else:
-            total += weight * transition_into(state, action, noise[t], model, spare)
-        state, spare = spare, state
+        action = ttc_action(here, model, policy)
+        total += weight * _step(here, t, action, noise, stream, drawn, reactive, model, there)
+        _copy(there, here)
         weight *= model[DISCOUNT]
     return total
 
@@ -118,7 +134,7 @@ def ttc_rollout(state, depth, noise, model, policy):
     """Discounted return of the TTC rule from ``state`` for at most ``depth`` steps or until terminal;
     ``noise`` (depth, n, TRANSITION_NOISE) holds each step's noise (``state.py``; from :func:`draw_noise`, the mode
     column is -inf or +inf)."""
-    return _ttc_return(state, depth, noise, np.zeros(4, np.uint64), False, model, policy)
+    return _ttc_return(state, depth, noise, np.zeros(4, np.uint64), False, True, model, policy)
 
 
 # --- the yielding rollout: gap acceptance at the stop line, IDM car-following on the path ahead -----------------
@@ -234,22 +250,19 @@ def free_road_tail(s, v, weight, model, policy):
 
 
 @njit(cache=True, inline="always")
-def _yielding_return(state, depth, noise, stream, drawn, model, policy):
+def _yielding_return(state, depth, noise, stream, drawn, reactive, model, policy):
     """:func:`yielding_rollout` with each step's noise from ``noise`` or, ``drawn``, from ``stream``."""
     total, weight = 0.0, 1.0
-    state, spare = state.copy(), np.empty_like(state)
+    here, there = state.copy(), np.empty_like(state)
     for t in range(depth):
-        if state[STATUS] != RUNNING:
+        if here[STATUS] != RUNNING:
             break
-        action = yielding_action(state, model, policy)
-        if drawn:
-            total += weight * transition_drawn(state, action, stream, model, spare)
-        else:
-            total += weight * transition_into(state, action, noise[t], model, spare)
-        state, spare = spare, state
+        action = yielding_action(here, model, policy)
+        total += weight * _step(here, t, action, noise, stream, drawn, reactive, model, there)
+        _copy(there, here)
         weight *= model[DISCOUNT]
-    if policy[Y_TAIL] > 0.0 and state[STATUS] == RUNNING:
-        total += free_road_tail(state[EGO_S], state[EGO_V], weight, model, policy)
+    if policy[Y_TAIL] > 0.0 and here[STATUS] == RUNNING:
+        total += free_road_tail(here[EGO_S], here[EGO_V], weight, model, policy)
     return total
 
 
@@ -258,7 +271,7 @@ def yielding_rollout(state, depth, noise, model, policy):
     """Discounted return of the yielding rule from ``state`` for at most ``depth`` steps or until terminal, plus
     (when the policy's tail flag is set and the ego is still running) the free-road tail beyond; ``noise``
     (depth, n, TRANSITION_NOISE)."""
-    return _yielding_return(state, depth, noise, np.zeros(4, np.uint64), False, model, policy)
+    return _yielding_return(state, depth, noise, np.zeros(4, np.uint64), False, True, model, policy)
 
 
 @njit(cache=True)
@@ -266,7 +279,14 @@ def ttc_leaf(state, depth, stream, data):
     """``CompiledLeaf.estimate`` of the TTC rollout; ``data`` = (model vector, policy vector). Its noise is
     drawn from the search's ``stream`` as the steps read it (:func:`~..planning.kernels.transition_drawn`): the
     numbers of ``draw_noise``, and none after the rollout ends."""
-    return _ttc_return(state, depth, _NO_NOISE, stream, True, data[0], data[1])
+    return _ttc_return(state, depth, _NO_NOISE, stream, True, True, data[0], data[1])
+
+
+@njit(cache=True)
+def ttc_leaf_ignoring(state, depth, stream, data):
+    """:func:`ttc_leaf` for a model whose drivers ignore the ego (its reaction block off): the same numbers,
+    compiled without the reaction (:func:`leaf_kernel` picks it)."""
+    return _ttc_return(state, depth, _NO_NOISE, stream, True, False, data[0], data[1])
 
 
 @njit(cache=True)
@@ -274,4 +294,22 @@ def yielding_leaf(state, depth, stream, data):
     """``CompiledLeaf.estimate`` of the yielding rollout for min(depth, rollout steps) steps plus its tail;
     ``data`` = (model vector, yielding vector, [rollout steps])."""
     steps = min(depth, int(data[2][0]))
-    return _yielding_return(state, steps, _NO_NOISE, stream, True, data[0], data[1])
+    return _yielding_return(state, steps, _NO_NOISE, stream, True, True, data[0], data[1])
+
+
+@njit(cache=True)
+def yielding_leaf_ignoring(state, depth, stream, data):
+    """:func:`yielding_leaf` for a model whose drivers ignore the ego, compiled without the reaction."""
+    steps = min(depth, int(data[2][0]))
+    return _yielding_return(state, steps, _NO_NOISE, stream, True, False, data[0], data[1])
+
+
+def leaf_kernel(kind: str, model: np.ndarray):
+    """The leaf kernel of rollout ``kind`` ("ttc" or "yielding") for the model vector ``model``: the one compiled
+    without the drivers' reaction when the model's reaction block is off (the same values, ~1.2x faster)."""
+    ignoring = not reacts(model)
+    if kind == "ttc":
+        return ttc_leaf_ignoring if ignoring else ttc_leaf
+    if kind == "yielding":
+        return yielding_leaf_ignoring if ignoring else yielding_leaf
+    raise ValueError(f"leaf kind must be 'ttc' or 'yielding', got {kind!r}")

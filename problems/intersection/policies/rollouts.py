@@ -81,7 +81,8 @@ class TTCRolloutEstimator:
 
             policy = kernels.pack_policy(self.threshold, self.problem.stop_line_s, self.idm.max_acceleration,
                                          self.idm.desired_speed, self.idm.delta)
-            leaf = CompiledLeaf(kernels.ttc_leaf, (model_kernels.pack_model(self.problem), policy))
+            model = model_kernels.pack_model(self.problem)
+            leaf = CompiledLeaf(kernels.leaf_kernel("ttc", model), (model, policy))
         object.__setattr__(self, "compiled_leaf", leaf)
 
     def bind(self, problem) -> TTCRolloutEstimator:
@@ -196,9 +197,9 @@ class YieldingRolloutEstimator:
             from ..planning import kernels as model_kernels  # needs numba
             from . import kernels
 
-            leaf = CompiledLeaf(kernels.yielding_leaf, (model_kernels.pack_model(self.problem),
-                                                        self.parameters.pack(self.problem),
-                                                        np.array([float(self.rollout_steps)])))
+            model = model_kernels.pack_model(self.problem)
+            leaf = CompiledLeaf(kernels.leaf_kernel("yielding", model), (model, self.parameters.pack(self.problem),
+                                                                         np.array([float(self.rollout_steps)])))
         object.__setattr__(self, "compiled_leaf", leaf)
 
     def bind(self, problem) -> YieldingRolloutEstimator:
