@@ -20,7 +20,7 @@ import numpy as np
 from pomdpkit import POMDP, Deterministic, Policy, Step
 
 from .estimators import leaf_estimator
-from .params import SearchShape, WideningParams, integer_at_least, tree_shape
+from .params import SearchShape, WideningParams, _positive_number, _unit_interval, integer_at_least, tree_shape
 from .planner import finite_actions, state_sampler
 from .pomcpow import require_observation_density
 from .search import TreeSearchPlanner
@@ -86,11 +86,14 @@ class BeliefLeaf:
 @attrs.frozen(init=False, eq=False)
 class PFTDPWSolver(WideningParams):
     """PFT-DPW. ``particles`` (m, default 20, the authors' Light Dark setting) per belief node; otherwise the
-    parameters of :class:`~pomdpkit.solvers.dpw.DPWSolver` (k_observation, alpha_observation widen the next
-    beliefs of an action; the authors use 4 and 1/10)."""
+    parameters of :class:`~pomdpkit.solvers.dpw.DPWSolver`, but k_observation 4 and alpha_observation 1/10 (they
+    widen the next beliefs of an action; the authors' Light Dark settings): DPW's 10 and 1/2 give an action so
+    many next beliefs that the tree stays a few steps deep (README, "Continuous observations")."""
 
     description = "PFT-DPW: POMCP-DPW on the particle belief MDP (Sunberg & Kochenderfer 2018)"
 
+    k_observation: float = attrs.field(default=4.0, validator=_positive_number)
+    alpha_observation: float = attrs.field(default=0.1, validator=_unit_interval)
     particles: int = attrs.field(default=20, validator=integer_at_least(1))
 
     def shape(self) -> SearchShape:
