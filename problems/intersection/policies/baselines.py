@@ -1,5 +1,5 @@
 """The T-junction's baseline policies on beliefs: the paper's TTC rule (with an IDM crossing phase), random, and
-the stop-line yield rule around a planner.
+the stop-line yield rule around a planner (on :class:`PlannerWrapper`, the base of a policy that wraps a planner).
 
 The TTC rule (paper, Sec. IV-C): for each car, TTC = d / V where d is the distance from its front bumper to the
 line x = x_ego (through the ego along the y axis) and V its closing speed relative to the ego; a car that does not
@@ -138,7 +138,35 @@ def creep_limit(problem) -> float:
     return float(s[np.argmax(y >= -problem.geometry.lane_width)])
 
 
-class StopLineYield(Policy):
+class PlannerWrapper(Policy):
+    """A policy around a planner: its ``solver``, ``updater``, ``reset``, ``seed`` and ``observe`` are the
+    planner's; a subclass decides in ``action_info`` when to ask ``self.planner`` and what to do instead."""
+
+    def __init__(self, planner, problem):
+        self.planner = planner
+        self.problem = problem
+
+    @property
+    def solver(self):
+        """The wrapped planner's solver (its parameters: depth, queries, ...)."""
+        return self.planner.solver
+
+    @property
+    def updater(self):
+        """The wrapped planner's belief updater."""
+        return self.planner.updater
+
+    def reset(self) -> None:
+        self.planner.reset()
+
+    def seed(self, rng: np.random.Generator) -> None:
+        self.planner.seed(rng)
+
+    def observe(self, action, observation, belief) -> None:
+        self.planner.observe(action, observation, belief)
+
+
+class StopLineYield(PlannerWrapper):
     """A planner that may leave the stop line only when no car's TTC is within ``threshold`` (s).
 
     The yield rule of an unsignalized junction: the minor-road driver must not enter while that would make a
@@ -158,26 +186,11 @@ class StopLineYield(Policy):
     """
 
     def __init__(self, planner, problem, threshold: float = 4.5, creep_speed: float = 1.0):
-        self.planner = planner
-        self.problem = problem
+        super().__init__(planner, problem)
         self.threshold = float(threshold)
         self.creep_speed = float(creep_speed)
         self._lanes = conflicting_lanes(problem)
         self._creep_limit = creep_limit(problem)
-
-    @property
-    def solver(self):
-        return self.planner.solver
-
-    @property
-    def updater(self):
-        return self.planner.updater
-
-    def reset(self) -> None:
-        self.planner.reset()
-
-    def seed(self, rng: np.random.Generator) -> None:
-        self.planner.seed(rng)
 
     def min_ttc(self, belief, phantoms: bool = False) -> float:
         """Minimum TTC (s) over the tracked cars the ego sees (``phantoms`` True: over the phantoms instead) of the
@@ -192,9 +205,6 @@ class StopLineYield(Policy):
         ego_x, ego_vx = _ego_line(self.problem, belief.ego.s, belief.ego.v)
         ttc = time_to_collision(ego_x, ego_vx, mean[keep, 0], mean[keep, 1], self.problem.geometry.car_length)
         return float(ttc.min())
-
-    def observe(self, action, observation, belief) -> None:
-        self.planner.observe(action, observation, belief)
 
     def creep(self, s: float, v: float) -> float:
         """The creeping action at arc length ``s`` (m) and speed ``v`` (m/s): towards ``creep_speed`` (accelerate or

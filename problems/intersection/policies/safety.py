@@ -23,11 +23,10 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from pomdpkit.policies import Policy
-
 from ..planning.kernels import pack_model, transition_into
 from ..planning.state import CAR_FIELDS, COLLIDED, HEADER, RUNNING, STATUS, TRANSITION_NOISE
 from ..reward import ACCELERATIONS
+from .baselines import PlannerWrapper
 
 
 @njit(cache=True)
@@ -58,7 +57,7 @@ def doomed(state, first, free_steps, horizon, n_actions, model):
     return True
 
 
-class SafetyCheck(Policy):
+class SafetyCheck(PlannerWrapper):
     """``planner``'s action unless it is doomed (module docstring) in the belief's mean state while another action
     is not: then the action that is not doomed with the highest root value of the planner's search (visited
     ones first; among unvisited ones the closest acceleration to the planner's). ``action_info`` reports the
@@ -71,28 +70,10 @@ class SafetyCheck(Policy):
         if not (isinstance(free_steps, int) and 0 <= free_steps < horizon):
             raise ValueError(f"free_steps must be an integer in [0, horizon), got {free_steps!r} (horizon "
                              f"{horizon!r})")
-        self.planner = planner
-        self.problem = problem
+        super().__init__(planner, problem)
         self.free_steps = free_steps
         self.horizon = int(horizon)
         self._model = pack_model(problem)
-
-    @property
-    def solver(self):
-        return self.planner.solver
-
-    @property
-    def updater(self):
-        return self.planner.updater
-
-    def reset(self) -> None:
-        self.planner.reset()
-
-    def seed(self, rng: np.random.Generator) -> None:
-        self.planner.seed(rng)
-
-    def observe(self, action, observation, belief) -> None:
-        self.planner.observe(action, observation, belief)
 
     def doomed_actions(self, belief) -> set[float]:
         """The doomed actions (m/s^2) in ``belief``'s mean state."""
