@@ -16,49 +16,15 @@ from __future__ import annotations
 
 import argparse
 import ast
-import itertools
 import json
-import math
 import time
 from collections import Counter
 
-import numpy as np
-
-from pomdpkit.problems.intersection import TJunction, TJunctionState, improved_planner
-from pomdpkit.problems.intersection.observation import EgoState, Observation
-from pomdpkit.problems.intersection.planning import reference as ref
-from pomdpkit.problems.intersection.planning.state import COLLIDED, RUNNING, STEP_NOISE
+from pomdpkit.problems.intersection import TJunction, improved_planner
+from pomdpkit.problems.intersection.planning.scenes import certain_collision, scene_belief, scene_state
 
 SCENES = [(13.0, 4.0, -22.0), (14.0, 5.0, -18.0), (15.0, 4.0, -18.0)]
 """(ego arc length s in m, ego speed in m/s, the car's x in m at 12 m/s on the near lane) per scene."""
-
-
-def scene_state(ego_s: float, ego_v: float, car_x: float) -> TJunctionState:
-    """The ego at ``ego_s`` (m) and ``ego_v`` (m/s), one car at ``car_x`` (m) driving east at 12 m/s."""
-    cars = np.array([[car_x, 12.0, 0.0, -1.6, 0.0, 0.0]])
-    return TJunctionState.build(EgoState(ego_s, ego_v), cars, np.zeros(1, dtype=int))
-
-
-def belief_of(problem: TJunction, scene: TJunctionState):
-    """The problem's belief after observing ``scene`` exactly once."""
-    rows = np.array([[c[0], c[3], math.atan2(c[1], c[4]), math.hypot(c[1], c[4])] for c in scene.cars])
-    return problem.default_updater().initialize(Observation(scene.ego, scene.ids, rows, 0.0))
-
-
-def certain_collision(problem: TJunction, scene: TJunctionState, first_action: float, continuations: int = 3,
-                      tail: int = 16) -> bool:
-    """Whether every noise-free continuation (all 4**continuations action sequences, then accelerating) of
-    ``first_action`` (m/s^2) collides."""
-    zero = np.zeros((scene.n_cars, STEP_NOISE))
-    for rest in itertools.product(problem.actions(), repeat=continuations):
-        vector = scene.vector
-        for a in (first_action, *rest, *([2.0] * tail)):
-            vector, _ = ref.reference_transition(problem, vector, a, zero)
-            if vector[4] != RUNNING:
-                break
-        if vector[4] != COLLIDED:
-            return False
-    return True
 
 
 def parse_settings(pairs: list[str]) -> dict:
@@ -82,12 +48,12 @@ def main() -> None:
     problem = TJunction(turn="left")
     settings = parse_settings(args.set)
     for ego_s, ego_v, car_x in SCENES:
-        scene = scene_state(ego_s, ego_v, car_x)
+        scene = scene_state(ego_s, ego_v, [[car_x, 12.0, 0.0, -1.6, 0.0, 0.0]])  # driving east at 12 m/s
         doomed = {a for a in problem.actions() if certain_collision(problem, scene, a)}
         start = time.process_time()
         picks, overridden = Counter(), 0
         for seed in range(args.seeds):
-            action, info = improved_planner(problem, seed=seed, **settings).action_info(belief_of(problem, scene))
+            action, info = improved_planner(problem, seed=seed, **settings).action_info(scene_belief(problem, scene))
             picks[action] += 1
             overridden += "overridden" in info
         print(json.dumps({"scene": [ego_s, ego_v, car_x], "settings": args.set, "doomed_actions": sorted(doomed),

@@ -15,24 +15,15 @@ from pomdpkit.problems.intersection import (
     YieldingRolloutPolicy,
     improved_planner,
 )
-from pomdpkit.problems.intersection.observation import EgoState, Observation
 from pomdpkit.problems.intersection.planning import reference as ref
+from pomdpkit.problems.intersection.planning.scenes import scene_belief
+from pomdpkit.problems.intersection.planning.scenes import scene_state as state
 from pomdpkit.problems.intersection.planning.state import COLLIDED, CROSSED, TRANSITION_NOISE
 from pomdpkit.problems.intersection.policies import kernels as PK
 from pomdpkit.problems.intersection.policies.baselines import IDMParameters, conflicting_lanes, nearest_action
 
 LEFT, RIGHT = TJunction(turn="left"), TJunction(turn="right")
 NEAR, FAR = -1.6, 1.6  # lane centre lines: eastbound (near), westbound (far)
-
-
-def state(ego_s=10.0, ego_v=0.0, cars=()):
-    cars = np.array(cars, dtype=float).reshape(-1, 6)
-    return TJunctionState.build(EgoState(ego_s, ego_v), cars, np.zeros(len(cars), dtype=int))
-
-
-def belief_of(scene, problem):
-    rows = np.array([[c[0], c[3], math.atan2(c[1], c[4]), math.hypot(c[1], c[4])] for c in scene.cars])
-    return problem.default_updater().initialize(Observation(scene.ego, scene.ids, rows.reshape(-1, 4), 0.0))
 
 
 def exit_front_x(problem, s):
@@ -131,7 +122,7 @@ def run(problem, start, planner, steps, seed=0):
     """Plan and act in the model world from ``start`` (beliefs from the model's own observations)."""
     rng = np.random.default_rng(seed)
     updater = problem.default_updater()
-    belief, s, actions, infos = belief_of(start, problem), start, [], []
+    belief, s, actions, infos = scene_belief(problem, start), start, [], []
     planner.reset()
     for _ in range(steps):
         action, info = planner.action_info(belief)
@@ -166,7 +157,7 @@ def test_improved_planner_brakes_for_a_stopped_car_in_its_path():
     front = exit_front_x(LEFT, 24.0)  # on the exit, 18.6 m before the path's end ("crossed")
     scene = state(24.0, 8.0, [[front - 12.0 - 2.5, 0.0, 0, FAR, 0, 0]])  # 12 m ahead, stopped on the exit
     planner = improved_planner(LEFT, seed=3)
-    assert planner.action(belief_of(scene, LEFT)) < 0.0
+    assert planner.action(scene_belief(LEFT, scene)) < 0.0
     final, actions, _ = run(LEFT, scene, planner, steps=16, seed=3)
     assert final.vector[4] != COLLIDED, actions
     assert final.vector[1] < 1.0  # it stopped (or nearly) behind the car

@@ -1,6 +1,5 @@
 """The TTC baseline (hand-made scenes, the compiled rule against the plain one) and the POMCP-DPW planner."""
 
-import itertools
 import math
 
 import numpy as np
@@ -17,20 +16,16 @@ from pomdpkit.problems.intersection import (
     improved_planner,
     paper_planner,
 )
-from pomdpkit.problems.intersection.observation import EgoState, Observation
 from pomdpkit.problems.intersection.planning import kernels as K
 from pomdpkit.problems.intersection.planning import reference as ref
-from pomdpkit.problems.intersection.planning.state import COLLIDED, CROSSED, RUNNING, STEP_NOISE, TRANSITION_NOISE
+from pomdpkit.problems.intersection.planning.scenes import certain_collision, scene_belief
+from pomdpkit.problems.intersection.planning.scenes import scene_state as state
+from pomdpkit.problems.intersection.planning.state import CROSSED, TRANSITION_NOISE
 from pomdpkit.problems.intersection.policies import kernels as PK
 from pomdpkit.problems.intersection.policies.baselines import nearest_action, time_to_collision
 
 PROBLEM = TJunction(turn="left")
 EAST, WEST = math.pi / 2, -math.pi / 2
-
-
-def state(ego_s=10.0, ego_v=0.0, cars=()):
-    cars = np.array(cars, dtype=float).reshape(-1, 6)
-    return TJunctionState.build(EgoState(ego_s, ego_v), cars, np.zeros(len(cars), dtype=int))
 
 
 def test_time_to_collision_on_hand_made_scenes():
@@ -89,15 +84,10 @@ def test_the_estimator_is_the_discounted_return_of_the_plain_ttc_rollout():
     assert estimator(start, 0, rng) == 0.0
 
 
-def belief_of(scene, problem=PROBLEM):
-    rows = np.array([[c[0], c[3], math.atan2(c[1], c[4]), math.hypot(c[1], c[4])] for c in scene.cars])
-    return problem.default_updater().initialize(Observation(scene.ego, scene.ids, rows, 0.0))
-
-
 def test_ttc_policy_waits_for_two_consecutive_clear_checks_then_keeps_crossing():
     policy = TTCPolicy(PROBLEM)
-    clear = belief_of(state(cars=[[-80.0, 10.0, 0, -1.6, 0, 0]]))  # TTC = 7.9 s
-    busy = belief_of(state(cars=[[-30.0, 10.0, 0, -1.6, 0, 0]]))  # TTC = 2.9 s
+    clear = scene_belief(PROBLEM, state(cars=[[-80.0, 10.0, 0, -1.6, 0, 0]]))  # TTC = 7.9 s
+    busy = scene_belief(PROBLEM, state(cars=[[-30.0, 10.0, 0, -1.6, 0, 0]]))  # TTC = 2.9 s
     assert policy.action(clear) == 0.0 and not policy.crossing  # one check is not enough
     assert policy.action(busy) == 0.0  # the count restarts
     assert policy.action(clear) == 0.0
@@ -121,7 +111,7 @@ def run(problem, start, planner, steps, seed=0):
     """Plan and act in the model world from ``start`` (beliefs from the model's own observations)."""
     rng = np.random.default_rng(seed)
     updater = problem.default_updater()
-    belief, s, actions = belief_of(start, problem), start, []
+    belief, s, actions = scene_belief(problem, start), start, []
     planner.reset()
     for _ in range(steps):
         action = planner.action(belief)
@@ -146,24 +136,10 @@ def test_planner_crosses_an_empty_road_without_waiting():
 def test_planner_waits_for_a_car_that_would_hit_it_then_crosses_behind_it():
     scene = state(cars=[[1.6 - 25.0, 12.0, 0, -1.6, 0, 0]])  # on the near lane, 2.1 s from the ego's line
     planner = paper_planner(PROBLEM, seed=2)
-    assert planner.action(belief_of(scene)) != 2.0
+    assert planner.action(scene_belief(PROBLEM, scene)) != 2.0
     final, actions = run(PROBLEM, scene, planner, steps=60, seed=2)
     assert final.vector[4] == CROSSED, (final, actions)  # and did not collide
     assert actions[0] != 2.0, actions
-
-
-def certain_collision(problem, scene, first_action, continuations=3, tail=16):
-    """Whether every noise-free continuation (all 4**continuations action sequences, then accelerating) collides."""
-    zero = np.zeros((scene.n_cars, STEP_NOISE))
-    for rest in itertools.product(problem.actions(), repeat=continuations):
-        vector = scene.vector
-        for a in (first_action, *rest, *([2.0] * tail)):
-            vector, _ = ref.reference_transition(problem, vector, a, zero)
-            if vector[4] != RUNNING:
-                break
-        if vector[4] != COLLIDED:
-            return False
-    return True
 
 
 @pytest.mark.parametrize("ego_s, ego_v, car_x", [(13.0, 4.0, -22.0), (14.0, 5.0, -18.0), (15.0, 4.0, -18.0)])
@@ -178,7 +154,7 @@ def test_planner_never_picks_an_action_that_collides_with_certainty(ego_s, ego_v
     scene = state(ego_s=ego_s, ego_v=ego_v, cars=[[car_x, 12.0, 0, -1.6, 0, 0]])
     doomed = {a for a in PROBLEM.actions() if certain_collision(PROBLEM, scene, a)}
     assert doomed == {-4.0, -2.0, 0.0}  # the scene is what it claims: only accelerating can escape
-    picks = [improved_planner(PROBLEM, seed=seed).action(belief_of(scene)) for seed in range(150)]
+    picks = [improved_planner(PROBLEM, seed=seed).action(scene_belief(PROBLEM, scene)) for seed in range(150)]
     assert not any(action in doomed for action in picks), picks
 
 

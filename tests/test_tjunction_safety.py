@@ -3,18 +3,15 @@ plain enumeration on the reference model, what it finds on hand-made scenes, and
 action."""
 
 import itertools
-import math
 
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pomdpkit.problems.intersection import TJunction, TJunctionState
-from pomdpkit.problems.intersection.observation import EgoState, Observation
-from pomdpkit.problems.intersection.planning import reference as ref
+from pomdpkit.problems.intersection import TJunction
 from pomdpkit.problems.intersection.planning.kernels import pack_model
-from pomdpkit.problems.intersection.planning.state import COLLIDED, RUNNING, STEP_NOISE
+from pomdpkit.problems.intersection.planning.scenes import collides_on_every_continuation, scene_belief
+from pomdpkit.problems.intersection.planning.scenes import scene_state as state
 from pomdpkit.problems.intersection.policies.safety import SafetyCheck, doomed
 from pomdpkit.problems.intersection.reward import ACCELERATIONS
 
@@ -22,33 +19,16 @@ PROBLEM = TJunction(turn="left")
 MODEL = pack_model(PROBLEM)
 
 
-def state(ego_s, ego_v, cars):
-    cars = np.array(cars, dtype=float).reshape(-1, 6)
-    return TJunctionState.build(EgoState(ego_s, ego_v), cars, np.zeros(len(cars), dtype=int))
-
-
 def belief_of(scene):
-    rows = np.array([[c[0], c[3], math.atan2(c[1], c[4]), math.hypot(c[1], c[4])] for c in scene.cars])
-    return PROBLEM.default_updater().initialize(Observation(scene.ego, scene.ids, rows, 0.0))
+    return scene_belief(PROBLEM, scene)
 
 
 def plain_doomed(scene, first, free_steps, horizon):
     """The definition, enumerated on the reference model: every (free steps, then one action held) continuation
     of ``first`` collides within ``horizon`` steps after it."""
-    zero = np.zeros((scene.n_cars, STEP_NOISE))
-    vector, _ = ref.reference_transition(PROBLEM, scene.vector, ACCELERATIONS[first], zero)
-    if vector[4] != RUNNING:
-        return vector[4] == COLLIDED
-    for free in itertools.product(ACCELERATIONS, repeat=free_steps):
-        for held in ACCELERATIONS:
-            current = vector
-            for a in (*free, *[held] * (horizon - free_steps)):
-                current, _ = ref.reference_transition(PROBLEM, current, a, zero)
-                if current[4] != RUNNING:
-                    break
-            if current[4] != COLLIDED:
-                return False
-    return True
+    continuations = ((*free, *[held] * (horizon - free_steps))
+                     for free in itertools.product(ACCELERATIONS, repeat=free_steps) for held in ACCELERATIONS)
+    return collides_on_every_continuation(PROBLEM, scene.vector, ACCELERATIONS[first], continuations)
 
 
 car = st.tuples(st.floats(-60.0, 60.0), st.floats(0.0, 14.0), st.sampled_from([-1.6, 1.6]))
