@@ -4,6 +4,7 @@ The contract a problem implements is :class:`POMDP`; solvers are found by name w
 with :func:`make_problem`, worlds with :func:`make_env`; :func:`simulate` and :func:`evaluate` run the decision loop.
 """
 
+from ._version import __version__ as __version__
 from .check import CheckError, CheckReport, check
 from .compiled import CompiledLeaf, CompiledModel
 from .distributions import (
@@ -36,8 +37,6 @@ from .updaters import (
     RejectionParticleFilter,
     Updater,
 )
-
-__version__ = "0.1.0"
 
 __all__ = [
     "POMDP", "Step", "as_step", "MissingMethodError", "CompiledModel", "CompiledLeaf", "KernelPOMDP",

@@ -21,7 +21,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
-from . import __version__, registry
+from . import registry
+from ._version import __version__
 from .experiment.evaluate import Evaluation, evaluate
 from .experiment.executors import TaskError, make_executor
 from .experiment.results import ResultsFileError, plain_config

@@ -11,6 +11,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .errors import MissingMethodError
+
 
 class Step(NamedTuple):
     """One outcome of the generative model: ``(next_state, observation, reward)``.
@@ -35,10 +37,6 @@ def as_step(result: Any) -> Step:
             f"step() must return pomdpkit.Step(next_state, observation, reward) or a 3-tuple, got {result!r}"
         ) from None
     return Step(next_state, observation, float(reward))
-
-
-class MissingMethodError(NotImplementedError):
-    """A problem lacks a method that the caller needs; the message names the method and the fix."""
 
 
 class POMDP:
@@ -102,6 +100,10 @@ class POMDP:
     def has_explicit_model(self) -> bool:
         """True when the problem overrides transition, observation and reward."""
         return all(_overrides(self, name) for name in ("transition", "observation", "reward"))
+
+    def has_observation_model(self) -> bool:
+        """True when the problem overrides ``observation`` (what a particle filter weighs particles with)."""
+        return _overrides(self, "observation")
 
     def has_generative_model(self) -> bool:
         """True when the problem can be simulated: it overrides ``step``, or has all the explicit parts."""

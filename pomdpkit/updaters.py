@@ -8,12 +8,15 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .distributions import Categorical, Particles
-from .problem import POMDP, MissingMethodError
+from .errors import MissingMethodError
+
+if TYPE_CHECKING:  # the problem's default_updater() builds these: no import back at run time
+    from .problem import POMDP
 
 
 class Updater:
@@ -105,7 +108,7 @@ class BootstrapParticleFilter(Updater):
             raise ValueError(f"on_collapse must be 'raise' or 'reinitialize', got {on_collapse!r}")
         if not problem.has_generative_model():
             raise MissingMethodError(f"{type(problem).__name__} needs step() or transition()/observation()/reward()")
-        if type(problem).observation is POMDP.observation:
+        if not problem.has_observation_model():
             raise MissingMethodError(
                 f"the bootstrap particle filter weighs particles by {type(problem).__name__}.observation(a, s').pdf(o);"
                 " implement observation(), or use RejectionParticleFilter for a generative-only problem"
@@ -190,6 +193,6 @@ def default_updater(problem: POMDP, rng: np.random.Generator | int | None = None
         finite = False
     if finite:
         return DiscreteBayesUpdater(problem)
-    if type(problem).observation is not POMDP.observation:
+    if problem.has_observation_model():
         return BootstrapParticleFilter(problem, rng=rng)
     return RejectionParticleFilter(problem, rng=rng)

@@ -28,16 +28,17 @@ rollout is random, a constant or has a ``compiled_leaf``; otherwise in Python wi
 
 The pieces, each written once: ``params`` (configurations and the search shape), ``criteria`` (UCB1, normalised
 UCB1, round robin), ``estimators`` (leaf values), ``planner`` (budget loop, ``info``, failures), ``backend`` (the
-choice of backend), ``search`` (the Python loop), ``tree`` and ``export`` (the tree, JSON / DOT), ``tabular``
-(a finite problem as tables), ``compiled/`` (the engine, its criteria, tree and planner); then one small file per
-algorithm: ``rollout``, ``pomcp``, ``dpw``, ``pomcpow``, ``pft``; AR-DESPOT's tree is its own (``despot``,
-``despot_tree``, ``despot_bounds``, ``despot_scenarios``, ``compiled/despot``) over the same planner, parameters,
-backend choice, estimators and bounds.
+choice of backend), ``dispatch`` (``solve``: the planner of that choice), ``search`` (the Python loop), ``tree``
+and ``export`` (the tree, JSON / DOT), ``tabular`` (a finite problem as tables), ``compiled/`` (the engine, its
+criteria, tree and planner); then one small file per algorithm: ``rollout``, ``pomcp``, ``dpw``, ``pomcpow``,
+``pft``; AR-DESPOT's tree is its own (``despot``, ``despot_tree``, ``despot_bounds``, ``despot_scenarios``,
+``compiled/despot``) over the same planner, parameters, backend choice, estimators and bounds.
 """
 
-from .backend import CompiledParts, compiled_parts, plan
+from .backend import CompiledParts, compiled_parts
 from .criteria import UCB1, NormalizedUCB, RoundRobin
 from .despot import ARDESPOTSolver, DESPOTPlanner
+from .dispatch import ChoosesBackend, plan
 from .dpw import DPWSolver
 from .estimators import ConstantValue, PolicyRollout, RandomRollout, leaf_estimator
 from .export import TreeView, to_dot
@@ -54,7 +55,7 @@ from .tree import SearchTree, observation_key
 __all__ = [
     "RolloutSolver", "POMCPSolver", "DPWSolver", "POMCPOWSolver", "PFTDPWSolver", "ParticleBeliefMDP",
     "ARDESPOTSolver", "DESPOTPlanner",
-    "TreeSearchPlanner", "plan", "compiled_parts", "CompiledParts",
+    "TreeSearchPlanner", "plan", "ChoosesBackend", "compiled_parts", "CompiledParts",
     "SearchParams", "TreeSearchParams", "WideningParams", "SearchShape", "RAISE",
     "UCB1", "NormalizedUCB", "RoundRobin",
     "OnlinePlanner", "SearchError", "state_sampler", "widening_allows",

@@ -1,4 +1,5 @@
-"""Which backend runs a search: the compiled engine where it applies, else the Python loop; decided once here.
+"""Which backend runs a search: the compiled engine where it applies, else the Python loop; decided once here
+(:mod:`~pomdpkit.solvers.dispatch` builds the planner it picks).
 
 The compiled engine (:mod:`pomdpkit.solvers.compiled`) needs numba, a compiled model (the problem's
 ``compiled_model()``, or its tables when it is finite and explicit: :func:`~pomdpkit.solvers.tabular.compile_tabular`),
@@ -19,7 +20,6 @@ from pomdpkit.compiled import CompiledLeaf, CompiledModel
 
 from .estimators import describe_rollout
 from .params import SearchParams
-from .planner import OnlinePlanner, require_planning_model
 from .tabular import NotTabularError, compile_tabular
 
 
@@ -95,24 +95,6 @@ def compiled_model(problem: POMDP) -> tuple[CompiledModel | str, Any]:
     from .compiled.tabular import compiled_tabular_model
 
     return compiled_tabular_model(tables), ObservationOfKey(tables.observations)
-
-
-def plan(solver: SearchParams, problem: POMDP, python_needs: Callable[[], None] | None = None) -> OnlinePlanner:
-    """The planner of ``solver`` for ``problem``: compiled when ``solver.backend`` is "numba", or "auto" and the
-    compiled engine applies; else the Python loop, after ``python_needs()`` (which raises what the Python loop
-    needs of the problem and it lacks). ``backend="numba"`` where it does not apply raises, saying why."""
-    require_planning_model(problem, type(solver).__name__)
-    solver = solver.for_problem(problem)
-    parts = chosen_parts(solver, problem)
-    if parts is not None:
-        from .compiled.planner import CompiledPlanner
-
-        return CompiledPlanner(solver, problem, parts)
-    if python_needs is not None:
-        python_needs()
-    from .search import TreeSearchPlanner
-
-    return TreeSearchPlanner(solver, problem, checked=True)
 
 
 def resolved_backend(solver: SearchParams, problem: POMDP, parts_of: PartsOf | None = None) -> str:

@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import attrs
 
+from .dispatch import ChoosesBackend
 from .params import SearchShape, WideningParams, tree_shape
 
 
 @attrs.frozen(init=False, eq=False)
-class DPWSolver(WideningParams):
+class DPWSolver(ChoosesBackend, WideningParams):
     """POMCP-DPW. Defaults as :class:`~pomdpkit.solvers.pomcp.POMCPSolver` plus k_observation 10,
     alpha_observation 0.5 (and the same for actions); see :class:`~pomdpkit.solvers.params.WideningParams`."""
 

@@ -1,7 +1,9 @@
 """Validated solver configurations: frozen attrs classes whose fields are the solver parameters.
 
 A solver *is* its configuration: ``POMCPSolver(depth=15, tree_queries=2000)`` validates every value on
-construction and rejects unknown names with a did-you-mean hint; ``solver.solve(problem)`` returns a planner.
+construction and rejects unknown names with a did-you-mean hint; ``solver.solve(problem)`` returns a planner
+(``solve`` comes from :class:`~pomdpkit.solvers.dispatch.ChoosesBackend`, which sits above the planners: this
+module is below them).
 """
 
 from __future__ import annotations
@@ -166,20 +168,6 @@ class SearchParams(KeywordsOnly):
         if rollout is None:
             return self
         return attrs.evolve(self, rollout=rollout)
-
-    def solve(self, problem: Any):
-        """A planner (a :class:`pomdpkit.Policy`) for ``problem``: the compiled engine where ``backend`` allows,
-        else the Python loop (:func:`pomdpkit.solvers.backend.plan`)."""
-        from .backend import plan
-
-        return plan(self, problem)
-
-    def backend_for(self, problem: Any) -> str:
-        """The backend ``solve(problem)`` runs, "numba" or "python" (what "auto" resolves to), without building
-        the planner."""
-        from .backend import resolved_backend
-
-        return resolved_backend(self, problem)
 
     def shape(self) -> SearchShape:
         """What this solver asks of the search loop."""

@@ -19,6 +19,7 @@ import numpy as np
 
 from pomdpkit import POMDP, Deterministic, Policy, Step
 
+from .dispatch import ChoosesBackend
 from .estimators import leaf_estimator
 from .params import SearchShape, WideningParams, _positive_number, _unit_interval, integer_at_least, tree_shape
 from .planner import finite_actions, state_sampler
@@ -84,7 +85,7 @@ class BeliefLeaf:
 
 
 @attrs.frozen(init=False, eq=False)
-class PFTDPWSolver(WideningParams):
+class PFTDPWSolver(ChoosesBackend, WideningParams):
     """PFT-DPW. ``particles`` (m, default 20, the authors' Light Dark setting) per belief node; otherwise the
     parameters of :class:`~pomdpkit.solvers.dpw.DPWSolver`, but k_observation 4 and alpha_observation 1/10 (they
     widen the next beliefs of an action; the authors' Light Dark settings): DPW's 10 and 1/2 give an action so

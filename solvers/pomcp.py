@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import attrs
 
+from .dispatch import ChoosesBackend
 from .params import SearchShape, TreeSearchParams, tree_shape
 
 
 @attrs.frozen(init=False, eq=False)
-class POMCPSolver(TreeSearchParams):
+class POMCPSolver(ChoosesBackend, TreeSearchParams):
     """POMCP. Defaults: depth 20, 1000 queries, the normalised criterion (no reward scale needed), random
     rollouts, tree reuse; see :class:`~pomdpkit.solvers.params.TreeSearchParams` and ``backend``."""
 

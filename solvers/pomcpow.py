@@ -13,6 +13,7 @@ import attrs
 
 from pomdpkit import POMDP
 
+from .dispatch import ChoosesBackend, plan
 from .params import SearchShape, WideningParams, _positive_number, _unit_interval, tree_shape
 
 
@@ -25,7 +26,7 @@ def require_observation_density(problem: POMDP, solver_name: str) -> None:
 
 
 @attrs.frozen(init=False, eq=False)
-class POMCPOWSolver(WideningParams):
+class POMCPOWSolver(ChoosesBackend, WideningParams):
     """POMCPOW. Defaults as :class:`~pomdpkit.solvers.dpw.DPWSolver` but k_observation 5 and alpha_observation
     1/15 (the authors' Light Dark settings: few observation children, each a rich weighted belief)."""
 
@@ -44,6 +45,4 @@ class POMCPOWSolver(WideningParams):
         """A planner for ``problem``: compiled where its compiled model has ``observe`` and
         ``observation_log_likelihood`` kernels, else in Python, which needs ``observation(action, next_state)``
         with ``pdf(o)``."""
-        from .backend import plan
-
         return plan(self, problem, python_needs=lambda: require_observation_density(problem, type(self).__name__))

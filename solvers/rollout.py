@@ -11,11 +11,12 @@ from __future__ import annotations
 import attrs
 
 from .criteria import RoundRobin
+from .dispatch import ChoosesBackend
 from .params import SearchParams, SearchShape
 
 
 @attrs.frozen(init=False, eq=False)
-class RolloutSolver(SearchParams):
+class RolloutSolver(ChoosesBackend, SearchParams):
     """Rollout-only Monte Carlo planning. Defaults: depth 20, 1000 simulations per decision, random rollouts."""
 
     description = "rollout-only Monte Carlo: each action valued by the mean return of rollouts from belief samples"

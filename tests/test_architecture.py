@@ -12,6 +12,7 @@ LAYERS = {
     "solvers": ("pomdpkit.problems",),
     "problems": ("pomdpkit.solvers",),
 }
+TREES = {"pomdpkit": "pomdpkit", "solvers": "pomdpkit.solvers", "problems": "pomdpkit.problems"}  # package-dir
 
 
 def imported_modules(path: pathlib.Path) -> set[str]:
@@ -66,11 +67,28 @@ def module_name(path: pathlib.Path, root: pathlib.Path) -> str:
     return ".".join(parts)
 
 
-def internal_imports(path: pathlib.Path, root: pathlib.Path, package: str, modules: set[str]) -> set[str]:
-    """The modules of the package at ``root`` that ``path`` imports, anywhere in the file (lazy imports in functions
-    too), as names from :func:`module_name`: ``from . import x`` imports module ``x`` when it is one, else the
-    package's ``__init__`` (named by the package itself)."""
-    own = module_name(path, root)
+def run_time_nodes(tree: ast.AST):
+    """Every node of ``tree`` (in functions too) except those under ``if TYPE_CHECKING:``, which never run."""
+    def type_checking(node: ast.AST) -> bool:
+        test = getattr(node, "test", None)
+        return isinstance(node, ast.If) and (
+            (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING")
+            or (isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"))
+
+    todo = [tree]
+    while todo:
+        node = todo.pop()
+        yield node
+        if type_checking(node):
+            todo.extend(node.orelse)
+        else:
+            todo.extend(ast.iter_child_nodes(node))
+
+
+def imports_in(path: pathlib.Path, own: str, modules: set[str]) -> set[str]:
+    """The dotted names that ``path`` (module ``own``) imports anywhere in the file (lazy imports in functions
+    too): ``from X import n`` imports module ``X.n`` when every such name is one of ``modules``, else ``X`` itself
+    (its ``__init__`` when it is a package)."""
     package_of = own if path.name == "__init__.py" else own.rpartition(".")[0]
     found = set()
 
@@ -81,17 +99,27 @@ def internal_imports(path: pathlib.Path, root: pathlib.Path, package: str, modul
         else:
             found.add(base)  # through the package or module `base`
 
-    for node in ast.walk(ast.parse(path.read_text())):
+    for node in run_time_nodes(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom) and node.level:
             parts = package_of.split(".") if package_of else []
             parts = parts[: len(parts) - (node.level - 1)]
-            base = ".".join(parts + ([node.module] if node.module else []))
-            add(base, [a.name for a in node.names])
-        elif isinstance(node, ast.ImportFrom) and node.module and node.module.startswith(package):
-            add(node.module[len(package):].strip("."), [a.name for a in node.names])
+            add(".".join(parts + ([node.module] if node.module else [])), [a.name for a in node.names])
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            add(node.module, [a.name for a in node.names])
         elif isinstance(node, ast.Import):
-            found.update(a.name[len(package):].strip(".") for a in node.names if a.name.startswith(package))
+            found.update(a.name for a in node.names)
     return found
+
+
+def internal_imports(path: pathlib.Path, root: pathlib.Path, package: str, modules: set[str]) -> set[str]:
+    """The modules of the package at ``root`` that ``path`` imports (:func:`imports_in`), as names from
+    :func:`module_name`: ``from . import x`` imports module ``x`` when it is one, else the package's ``__init__``
+    (named by the package itself, "")."""
+    def full(name: str) -> str:
+        return f"{package}.{name}" if name else package
+
+    found = imports_in(path, full(module_name(path, root)), {full(m) for m in modules})
+    return {t[len(package):].strip(".") for t in found if t == package or t.startswith(package + ".")}
 
 
 def import_graph(root: pathlib.Path, package: str) -> dict[str, set[str]]:
@@ -99,6 +127,18 @@ def import_graph(root: pathlib.Path, package: str) -> dict[str, set[str]]:
     paths = sorted(root.rglob("*.py"))
     modules = {module_name(p, root) for p in paths}
     return {module_name(p, root): internal_imports(p, root, package, modules) for p in paths}
+
+
+def project_graph(root: pathlib.Path = ROOT, trees: dict[str, str] = TREES) -> dict[str, set[str]]:
+    """Full dotted module name -> the project's modules it imports (lazy imports too), over the folders of
+    ``trees`` (folder -> the package it installs as)."""
+    paths = {}
+    for folder, package in trees.items():
+        for path in sorted((root / folder).rglob("*.py")):
+            name = module_name(path, root / folder)
+            paths[f"{package}.{name}" if name else package] = path
+    modules = set(paths)
+    return {m: {t for t in imports_in(p, m, modules) if t in modules and t != m} for m, p in paths.items()}
 
 
 def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
@@ -134,6 +174,11 @@ def test_the_intersection_has_no_import_circle():
     assert find_cycle(import_graph(INTERSECTION, INTERSECTION_PACKAGE)) is None
 
 
+def test_the_project_has_no_import_circle_not_even_through_lazy_imports():
+    cycle = find_cycle(project_graph())
+    assert cycle is None, f"import circle (move the shared piece down a layer): {' -> '.join(cycle)}"
+
+
 def test_inside_the_intersection_imports_go_to_modules_never_through_a_package_init():
     graph = import_graph(INTERSECTION, INTERSECTION_PACKAGE)
     packages = {module_name(p, INTERSECTION) for p in INTERSECTION.rglob("__init__.py")}
@@ -158,6 +203,32 @@ def test_every_intersection_file_is_short():
     assert not long, f"files over {MAX_LINES} lines, split them by concept: {long}"
 
 
+def write_files(root: pathlib.Path, files: dict[str, str]) -> None:
+    for name, text in files.items():
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(text)
+
+
+def test_the_project_check_sees_lazy_imports_across_trees_but_not_type_checking_ones(tmp_path):
+    files = {
+        "pomdpkit/__init__.py": "from .core import a\n",
+        "pomdpkit/core.py": "import typing\nif typing.TYPE_CHECKING:\n    from .late import T\n",
+        "pomdpkit/late.py": "from .core import a\n",
+        "solvers/__init__.py": "",
+        "solvers/x.py": "from pomdpkit import core\ndef f():\n    from .y import g\n",
+        "solvers/y.py": "import pomdpkit.solvers.x\n",
+    }
+    write_files(tmp_path, files)
+    trees = {"pomdpkit": "pomdpkit", "solvers": "pomdpkit.solvers"}
+    graph = project_graph(tmp_path, trees)
+    assert graph == {"pomdpkit": {"pomdpkit.core"}, "pomdpkit.core": set(), "pomdpkit.late": {"pomdpkit.core"},
+                     "pomdpkit.solvers": set(), "pomdpkit.solvers.x": {"pomdpkit.core", "pomdpkit.solvers.y"},
+                     "pomdpkit.solvers.y": {"pomdpkit.solvers.x"}}
+    assert find_cycle(graph) == ["pomdpkit.solvers.x", "pomdpkit.solvers.y", "pomdpkit.solvers.x"]
+    (tmp_path / "solvers/y.py").write_text("")
+    assert find_cycle(project_graph(tmp_path, trees)) is None
+
+
 def test_the_wing_checks_see_circles_and_imports_through_an_init(tmp_path):
     files = {
         "__init__.py": "from .a import x\n",
@@ -166,9 +237,7 @@ def test_the_wing_checks_see_circles_and_imports_through_an_init(tmp_path):
         "sub/b.py": "from .. import a\nfrom . import c\nfrom pomdpkit.problems.x.sub import c\n",
         "sub/c.py": "from pomdpkit.problems.x import x\nfrom .. import a, x\n",
     }
-    for name, text in files.items():
-        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / name).write_text(text)
+    write_files(tmp_path, files)
     graph = import_graph(tmp_path, "pomdpkit.problems.x")
     # a name that is not a module (x) is imported through the package's __init__ (""): the lazy import counts
     assert graph == {"": {"a"}, "a": {"sub.b"}, "sub": set(), "sub.b": {"a", "sub.c"}, "sub.c": {""}}

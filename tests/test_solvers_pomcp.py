@@ -195,7 +195,7 @@ def test_a_nan_reward_is_named_with_its_state_and_action(backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_the_planning_model_is_checked_once(tiger, backend, monkeypatch):
-    from pomdpkit.solvers import backend as backend_module
+    from pomdpkit.solvers import dispatch as dispatch_module
     from pomdpkit.solvers import planner as planner_module
 
     checked = []
@@ -206,7 +206,7 @@ def test_the_planning_model_is_checked_once(tiger, backend, monkeypatch):
 
     original = planner_module.require_planning_model
     monkeypatch.setattr(planner_module, "require_planning_model", counting)
-    monkeypatch.setattr(backend_module, "require_planning_model", counting)
+    monkeypatch.setattr(dispatch_module, "require_planning_model", counting)
     planner = POMCPSolver(tree_queries=10, depth=3, seed=0, backend=backend).solve(tiger)
     assert planner.backend == backend and checked == ["POMCPSolver"]
 

@@ -19,6 +19,7 @@ from typing import Any
 import attrs
 import numpy as np
 
+from .._version import __version__
 from ..simulate import check_policy, check_seed, simulate
 from .results import plain_config
 from .runner import EpisodeTask, plan_tasks, run_episodes, run_into_file, task_check
@@ -148,8 +149,6 @@ def evaluate(problem_or_env: Any, policy: Any, episodes: int = 100, max_steps: i
     if out is None:
         run_episodes(None, tasks, function, executor, label=label, progress=progress, on_record=keep)
     else:
-        from .. import __version__
-
         if config is None:
             config = {"problem": describe(problem_or_env), "policy": describe(policy), "updater": describe(updater)}
         config = {**config, "seed": int(seed), "max_steps": int(max_steps)}
