@@ -35,12 +35,27 @@ class CompiledParts:
     observation_of_key: Any = None
 
 
+def leaf_parts(rollout: Any) -> tuple[str, float, CompiledLeaf | None] | str:
+    """How a compiled search values its leaves for the ``rollout`` parameter: ``(kind, value, leaf)``, kind
+    "estimate" (the rollout's ``compiled_leaf``), "constant" (``value``) or "random"; or why it cannot (a
+    sentence)."""
+    leaf = getattr(rollout, "compiled_leaf", None)
+    if isinstance(leaf, CompiledLeaf):
+        return "estimate", 0.0, leaf
+    kind = describe_rollout(rollout)
+    if kind == "constant":
+        assert isinstance(rollout, numbers.Real)
+        return "constant", float(rollout), None
+    if kind == "random":
+        return "random", 0.0, None
+    return "the rollout has no compiled_leaf (a Python rollout cannot run inside the compiled search)"
+
+
 def compiled_parts(solver: SearchParams, problem: POMDP) -> CompiledParts | str:
     """The parts of a compiled search of ``problem`` by ``solver``, or the reason (a sentence) why none applies."""
-    kind = describe_rollout(solver.rollout)
-    leaf = getattr(solver.rollout, "compiled_leaf", None)
-    if kind not in ("random", "constant") and not isinstance(leaf, CompiledLeaf):
-        return "the rollout has no compiled_leaf (a Python rollout cannot run inside the compiled search)"
+    leaf = leaf_parts(solver.rollout)
+    if isinstance(leaf, str):
+        return leaf
     shape = solver.shape()
     if shape.next_action is not None or not hasattr(problem.actions(), "__len__"):
         return "action widening (next_action, or an action space) runs in Python only"
@@ -52,12 +67,8 @@ def compiled_parts(solver: SearchParams, problem: POMDP) -> CompiledParts | str:
     if shape.weighted and (model.observe is None or model.observation_log_likelihood is None):
         return (f"{type(problem).__name__}.compiled_model() has no observe and observation_log_likelihood kernels, "
                 "which weighted observation nodes (POMCPOW) need to run compiled")
-    if isinstance(leaf, CompiledLeaf):
-        return CompiledParts(model, "estimate", leaf=leaf, observation_of_key=observation_of_key)
-    if kind == "constant":
-        assert isinstance(solver.rollout, numbers.Real)
-        return CompiledParts(model, "constant", float(solver.rollout), observation_of_key=observation_of_key)
-    return CompiledParts(model, "random", observation_of_key=observation_of_key)
+    kind, value, compiled_leaf = leaf
+    return CompiledParts(model, kind, value, compiled_leaf, observation_of_key)
 
 
 @attrs.frozen

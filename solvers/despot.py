@@ -46,7 +46,6 @@ from .despot_tree import (
     TreeArrays,
     build,
 )
-from .estimators import describe_rollout
 from .params import SearchParams, _finite_number, _unit_interval, integer_at_least
 from .planner import OnlinePlanner
 
@@ -130,7 +129,7 @@ class DESPOTPlanner(OnlinePlanner):
         """The compiled scenario model, or why there is none."""
         from .compiled.tabular import tabular_step
 
-        leaf = default_leaf(self.solver.rollout, describe_rollout(self.solver.rollout))
+        leaf = default_leaf(self.solver.rollout)
         if isinstance(leaf, str) and self.lower.kind == BOUND_ROLLOUT:
             return leaf
         model, _ = compiled_model(self.problem)

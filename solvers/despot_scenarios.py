@@ -22,6 +22,7 @@ import numpy as np
 
 from pomdpkit import POMDP
 
+from .backend import leaf_parts
 from .despot_tree import LEAF_CONSTANT, LEAF_ESTIMATE, LEAF_RANDOM
 from .estimators import LeafEstimator, has_terminal_states
 from .planner import state_sampler
@@ -105,14 +106,14 @@ class CompiledScenarios:
                 self._estimate, self._leaf_data, self._table_index, self._index)
 
 
-def default_leaf(rollout: Any, kind: str) -> tuple | str:
-    """``(kind, value, compiled estimate, data)`` of the compiled default policy for the ``rollout`` parameter of
-    kind ``kind``, or why it cannot run compiled."""
-    leaf = getattr(rollout, "compiled_leaf", None)
-    if leaf is not None:
-        return LEAF_ESTIMATE, 0.0, leaf.estimate, leaf.data
-    if kind == "constant":
-        return LEAF_CONSTANT, float(rollout), None, ()
-    if kind == "random":
-        return LEAF_RANDOM, 0.0, None, ()
-    return "the rollout has no compiled_leaf (a Python rollout cannot run inside the compiled search)"
+LEAF_CODES = {"estimate": LEAF_ESTIMATE, "constant": LEAF_CONSTANT, "random": LEAF_RANDOM}
+
+
+def default_leaf(rollout: Any) -> tuple | str:
+    """``(kind, value, compiled estimate, data)`` of the compiled default policy for the ``rollout`` parameter
+    (:func:`~pomdpkit.solvers.backend.leaf_parts`, with the tree's leaf codes), or why it cannot run compiled."""
+    parts = leaf_parts(rollout)
+    if isinstance(parts, str):
+        return parts
+    kind, value, leaf = parts
+    return LEAF_CODES[kind], value, (leaf.estimate if leaf else None), (leaf.data if leaf else ())
