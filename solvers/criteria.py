@@ -39,22 +39,26 @@ def _upper_bound_selector(tree: SearchTree, c: float, normalized: bool) -> Calla
     log, sqrt, inf = math.log, math.sqrt, math.inf
     logs = [0.0, 0.0]  # logs[n] = ln n, 0 below 2 (no exploration yet): a lookup instead of a log per node visit
 
+    def log_visits(h: int) -> float:
+        """ln N(h), growing ``logs`` past N(h) first."""
+        n_h = h_visits[h]
+        logs.extend([log(n) for n in range(len(logs), 2 * n_h + 2)])
+        return logs[n_h]
+
     def select(h: int) -> int:
         children = h_actions[h]
-        n_h = h_visits[h]
         exploration = c
         if normalized:
             spread = h_high[h] - h_low[h]
             exploration = c * spread if spread > 0.0 and spread != inf else 0.0
         try:
-            log_n = logs[n_h]
+            log_n = logs[h_visits[h]]
         except IndexError:
-            logs.extend([log(n) for n in range(len(logs), 2 * n_h + 2)])
-            log_n = logs[n_h]
+            log_n = log_visits(h)
         chosen, best = children[0], -inf
         for a in children:
             n = a_visits[a]
-            if n == 0:
+            if not n:
                 return a
             score = a_value[a] + exploration * sqrt(log_n / n)
             if score > best:

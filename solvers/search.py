@@ -152,11 +152,14 @@ class TreeSearchPlanner(OnlinePlanner):
         """Run up to ``queries`` simulations (stopping at ``deadline``); returns (simulations run, deepest depth)."""
         # Everything the loop touches is a local: attribute lookups dominate a Python inner loop.
         h_visits, h_arrivals, h_particles, h_actions = tree.h_visits, tree.h_arrivals, tree.h_particles, tree.h_actions
-        h_low, h_high = tree.h_low, tree.h_high
+        h_low, h_high, h_depth, h_observation = tree.h_low, tree.h_high, tree.h_depth, tree.h_observation
         a_visits, a_value, a_action = tree.a_visits, tree.a_value, tree.a_action
         a_children, a_outcomes = tree.a_children, tree.a_outcomes
-        add_observation, add_actions = tree.add_observation, tree.add_actions
         actions, init_n, init_q = self.actions, self.shape.init_n, self.shape.init_q
+        # a new history node's actions, as tree.add_actions adds them (inlined: a call per simulation saved)
+        k_actions = len(actions) if actions is not None else 0
+        init_visits, init_values = [init_n] * k_actions, [init_q] * k_actions
+        inf = math.inf
         widen_actions = self._widen_actions if self.next_action is not None else None
         shape, problem, rng, leaf = self.shape, self.problem, self.rng, self.estimate_leaf
         constant = leaf.value if type(leaf) is ConstantValue else None  # a number, not a call per simulation
@@ -183,7 +186,12 @@ class TreeSearchPlanner(OnlinePlanner):
                 if widen_actions is not None:
                     widen_actions(tree, h, state)
                 elif not h_actions[h]:
-                    add_actions(h, actions, init_n, init_q)
+                    first = len(a_visits)
+                    a_visits.extend(init_visits)
+                    a_value.extend(init_values)
+                    a_action.extend(actions)
+                    a_children.extend([{} for _ in actions])
+                    h_actions[h] = list(range(first, first + k_actions))
                 chosen = select(h)
                 action = a_action[chosen]
                 d += 1
@@ -197,16 +205,25 @@ class TreeSearchPlanner(OnlinePlanner):
                     branches = a_children[chosen]
                     try:
                         child = branches.get(observation)
-                        key = observation
                     except TypeError:  # unhashable (a numpy array): key it by its bytes
-                        key = observation_key(observation)
-                        child = branches.get(key)
+                        child = branches.get(observation_key(observation))
                     if child is None:
-                        child = add_observation(chosen, key, observation, d)
+                        # tree.add_observation, inlined: the new history node, arrived at once with next_state
+                        child = len(h_visits)
+                        h_visits.append(0)
+                        h_arrivals.append(1)
+                        h_particles.append([next_state])
+                        h_depth.append(d)
+                        h_observation.append(observation)
+                        h_actions.append([])
+                        h_low.append(inf)
+                        h_high.append(-inf)
+                        try:
+                            branches[observation] = child
+                        except TypeError:
+                            branches[observation_key(observation)] = child
                         if widening:
                             a_outcomes[chosen].append(child)
-                        h_arrivals[child] = 1
-                        h_particles[child].append(next_state)
                         if weighted:
                             h_rewards[child].append(reward)
                             h_cumulative[child].append(float(density(action, next_state).pdf(observation)))
@@ -214,6 +231,8 @@ class TreeSearchPlanner(OnlinePlanner):
                             value = leaf(next_state, depth - d, rng) if constant is None else constant
                         break
                     h_particles[child].append(next_state)
+                    if widening:
+                        a_outcomes[chosen].append(child)
                     if weighted:
                         # this state produced the node's own observation, so it is already a draw from the node's
                         # posterior: weight 1 (the states added at the widening limit are prior draws, weighted
@@ -236,6 +255,7 @@ class TreeSearchPlanner(OnlinePlanner):
                     next_state, reward = _push_and_draw(h_particles[child], h_rewards[child], h_cumulative[child],
                                                         fresh, reward, weight, rng, bisect)
                     path.append((h, chosen, reward))
+                    outcomes.append(child)
                 else:
                     # at the widening limit: revisit a child in proportion to its arrivals, from one of its states
                     if position + 2 > _UNIFORM_BLOCK:
@@ -250,8 +270,7 @@ class TreeSearchPlanner(OnlinePlanner):
                     else:
                         reward = step(state, action, rng)[2]
                     path.append((h, chosen, reward))
-                if widening:
-                    a_outcomes[chosen].append(child)
+                    outcomes.append(child)
                 h_arrivals[child] += 1
                 state, h = next_state, child
             for hh, a, reward in reversed(path):  # backup: the same as the compiled engine's

@@ -75,6 +75,8 @@ class SearchTree:
 
     def add_history(self, observation: Any, depth: int) -> int:
         """A new history node (no actions yet, no visits); returns its id."""
+        # search.py's loop makes its nodes inline, as this and add_actions do: a list added here goes there too
+        # (tests/test_solvers_pomcp.py checks that every list stays as long as the tree)
         self.h_visits.append(0)
         self.h_arrivals.append(0)
         self.h_particles.append([])

@@ -1,6 +1,7 @@
 """POMCP (both backends) and rollout-only planning: the contract, determinism, tree reuse, terminal states, export."""
 
 import json
+import math
 import warnings
 
 import numpy as np
@@ -378,3 +379,25 @@ def test_numba_search_honours_max_time(tiger):
     planner = POMCPSolver(tree_queries=10**9, max_time=1e-3, seed=0).solve(tiger)
     _, info = planner.action_info(uniform_belief(tiger))
     assert 256 <= info["queries"] < 10**9 and info["queries"] % 256 == 0  # the clock is read every 256
+
+
+def test_nodes_the_python_loop_adds_have_every_field_of_the_tree(tiger):
+    """The loop creates history and action nodes itself (``search.py``, inlined for speed): every per-node list
+    of the tree must stay as long as the tree has nodes, and a node the loop made must read like one
+    ``SearchTree.add_history`` makes."""
+    from pomdpkit.solvers import DPWSolver, SearchTree
+
+    for solver in (POMCPSolver(tree_queries=300, depth=8, seed=1, backend="python", tree_in_info=True),
+                   DPWSolver(tree_queries=300, depth=8, seed=1, backend="python", tree_in_info=True)):
+        tree = solver.solve(tiger).action_info(uniform_belief(tiger))[1]["tree"].tree
+        lists = {name: value for name, value in vars(tree).items() if isinstance(value, list)}
+        fresh = SearchTree()
+        assert set(lists) == {name for name, value in vars(fresh).items() if isinstance(value, list)}
+        for name, value in lists.items():
+            assert len(value) == (tree.n_histories if name.startswith("h_") else len(tree.a_visits)), name
+        leaf = next(h for h in range(tree.n_histories) if not tree.h_actions[h])
+        made = fresh.add_history("obs", tree.h_depth[leaf])
+        assert [type(getattr(tree, name)[leaf]) for name in lists if name.startswith("h_")] == [
+            type(getattr(fresh, name)[made]) for name in lists if name.startswith("h_")]
+        # a leaf was never on a path: no visits, no returns
+        assert (tree.h_low[leaf], tree.h_high[leaf], tree.h_visits[leaf]) == (math.inf, -math.inf, 0)
