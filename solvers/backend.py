@@ -1,4 +1,5 @@
-"""Which backend runs a search: the compiled engine where it applies, else the Python loop; decided once here.
+"""Which backend runs a search: the compiled engine where it applies, else the Python loop; decided once here
+(:mod:`~pomdpkit.solvers.dispatch` builds the planner it picks).
 
 The compiled engine (:mod:`pomdpkit.solvers.compiled`) needs numba, a compiled model (the problem's
 ``compiled_model()``, or its tables when it is finite and explicit: :func:`~pomdpkit.solvers.tabular.compile_tabular`),
@@ -19,7 +20,6 @@ from pomdpkit.compiled import CompiledLeaf, CompiledModel
 
 from .estimators import describe_rollout
 from .params import SearchParams
-from .planner import OnlinePlanner, require_planning_model
 from .tabular import NotTabularError, compile_tabular
 
 
@@ -35,12 +35,27 @@ class CompiledParts:
     observation_of_key: Any = None
 
 
+def leaf_parts(rollout: Any) -> tuple[str, float, CompiledLeaf | None] | str:
+    """How a compiled search values its leaves for the ``rollout`` parameter: ``(kind, value, leaf)``, kind
+    "estimate" (the rollout's ``compiled_leaf``), "constant" (``value``) or "random"; or why it cannot (a
+    sentence)."""
+    leaf = getattr(rollout, "compiled_leaf", None)
+    if isinstance(leaf, CompiledLeaf):
+        return "estimate", 0.0, leaf
+    kind = describe_rollout(rollout)
+    if kind == "constant":
+        assert isinstance(rollout, numbers.Real)
+        return "constant", float(rollout), None
+    if kind == "random":
+        return "random", 0.0, None
+    return "the rollout has no compiled_leaf (a Python rollout cannot run inside the compiled search)"
+
+
 def compiled_parts(solver: SearchParams, problem: POMDP) -> CompiledParts | str:
     """The parts of a compiled search of ``problem`` by ``solver``, or the reason (a sentence) why none applies."""
-    kind = describe_rollout(solver.rollout)
-    leaf = getattr(solver.rollout, "compiled_leaf", None)
-    if kind not in ("random", "constant") and not isinstance(leaf, CompiledLeaf):
-        return "the rollout has no compiled_leaf (a Python rollout cannot run inside the compiled search)"
+    leaf = leaf_parts(solver.rollout)
+    if isinstance(leaf, str):
+        return leaf
     shape = solver.shape()
     if shape.next_action is not None or not hasattr(problem.actions(), "__len__"):
         return "action widening (next_action, or an action space) runs in Python only"
@@ -52,12 +67,8 @@ def compiled_parts(solver: SearchParams, problem: POMDP) -> CompiledParts | str:
     if shape.weighted and (model.observe is None or model.observation_log_likelihood is None):
         return (f"{type(problem).__name__}.compiled_model() has no observe and observation_log_likelihood kernels, "
                 "which weighted observation nodes (POMCPOW) need to run compiled")
-    if isinstance(leaf, CompiledLeaf):
-        return CompiledParts(model, "estimate", leaf=leaf, observation_of_key=observation_of_key)
-    if kind == "constant":
-        assert isinstance(solver.rollout, numbers.Real)
-        return CompiledParts(model, "constant", float(solver.rollout), observation_of_key=observation_of_key)
-    return CompiledParts(model, "random", observation_of_key=observation_of_key)
+    kind, value, compiled_leaf = leaf
+    return CompiledParts(model, kind, value, compiled_leaf, observation_of_key)
 
 
 @attrs.frozen
@@ -95,24 +106,6 @@ def compiled_model(problem: POMDP) -> tuple[CompiledModel | str, Any]:
     from .compiled.tabular import compiled_tabular_model
 
     return compiled_tabular_model(tables), ObservationOfKey(tables.observations)
-
-
-def plan(solver: SearchParams, problem: POMDP, python_needs: Callable[[], None] | None = None) -> OnlinePlanner:
-    """The planner of ``solver`` for ``problem``: compiled when ``solver.backend`` is "numba", or "auto" and the
-    compiled engine applies; else the Python loop, after ``python_needs()`` (which raises what the Python loop
-    needs of the problem and it lacks). ``backend="numba"`` where it does not apply raises, saying why."""
-    require_planning_model(problem, type(solver).__name__)
-    solver = solver.for_problem(problem)
-    parts = chosen_parts(solver, problem)
-    if parts is not None:
-        from .compiled.planner import CompiledPlanner
-
-        return CompiledPlanner(solver, problem, parts)
-    if python_needs is not None:
-        python_needs()
-    from .search import TreeSearchPlanner
-
-    return TreeSearchPlanner(solver, problem, checked=True)
 
 
 def resolved_backend(solver: SearchParams, problem: POMDP, parts_of: PartsOf | None = None) -> str:
