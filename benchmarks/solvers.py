@@ -10,8 +10,12 @@ Sections (``--sections``, comma separated, default all), each printing JSON line
 - ``peer``: ``/work/shared/peers/pomdp_py_bench.py`` (POMCP on pomdp_py's bundled Tiger, same settings) and
   ``benchmarks/peer_crying_baby.py`` (pomdp_py's POMCP on Crying Baby written against its API, at
   ``CRYING_BABY_SETTINGS``: zero leaf values, depth 30, c 10, no prior visits) run as subprocesses at 1000 and 10000
-  simulations (RockSample(7, 8): 1000, the peer script's settings and its 200-particle belief), then
-  ``"bench": "ratio"`` lines: our queries per CPU-second over its.
+  simulations (RockSample(7, 8): 1000, the peer script's settings and its 200-particle belief), in ``--rounds``
+  rounds (default 3) of our POMCP block then the peer's, the order alternating, so that a load change between
+  rounds hits both: a ``"bench": "ratio-round"`` line per round (our queries per CPU-second over its), then a
+  ``"bench": "ratio"`` line whose ``ratio`` is the median of the rounds' (``round_ratios``, ``ratio_min``,
+  ``ratio_max``; ``ours_per_cpu_s`` and ``peer_per_cpu_s`` the median rates). With ``peer``, ``speed`` leaves
+  its POMCP cases to it (their ``speed`` lines carry the ``round``).
   Skipped with a note when pomdp_py is not importable.
 - ``peer-returns``: mean discounted return at the peer's Tiger settings (1000 simulations, 20-step episodes) of
   pomdp_py's POMCP (``--peer-episodes``, run in a subprocess with the peer script's own problem and planner) and
@@ -32,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import importlib.util
 import io
 import json
@@ -81,38 +86,54 @@ def timed_episodes(problem, solver, episodes: int, max_steps: int, seed: int = 1
     return cpu, summary(pomdpkit.Evaluation(tuple(returns))) | {"backend": getattr(planner, "backend", "python")}
 
 
-def speed_case(problem_name: str, problem, solver_name: str, solver, episodes: int) -> float:
-    """Time ``episodes`` 20-step episodes of ``solver``; print one line; return queries per CPU-second."""
+def speed_case(problem_name: str, problem, solver_name: str, solver, episodes: int, **more) -> float:
+    """Time ``episodes`` 20-step episodes of ``solver``; print one line (with ``more``, e.g. the round); return
+    queries per CPU-second."""
     cpu, result = timed_episodes(problem, solver, episodes, max_steps=20)
     median = statistics.median(cpu)
     rate = solver.tree_queries / median
     emit(bench="speed", problem=problem_name, solver=solver_name, queries=solver.tree_queries,
          queries_per_cpu_s=round(rate), median_decision_cpu_s=round(median, 6), decisions=len(cpu), max_steps=20,
-         depth=solver.depth, **result)
+         depth=solver.depth, **result, **more)
     return rate
 
 
-def speed(args) -> dict:
-    """Queries per CPU-second of every case; returns POMCP's by (problem, backend, queries) for the peer ratios.
+@functools.cache
+def problem_cases() -> dict:
+    """Each problem of the speed section: (problem, POMCP settings, backends, query budgets)."""
+    return {"tiger": (Tiger(), PEER_SETTINGS, ("numba", "python"), (1000, 10000)),
+            "crying-baby": (CryingBaby(), CRYING_BABY_SETTINGS, ("numba", "python"), (1000, 10000)),
+            # RockSample(7, 8), written in plain Python: its 12,545 states make no small table: python only
+            "rocksample": (RockSample(), ROCKSAMPLE_SETTINGS, ("python",), (1000,))}
 
-    The python backend runs fewer episodes (about 2000 decisions' worth of 1000-query searches in all)."""
+
+def pomcp_block(args, name: str, queries: int, **more) -> dict:
+    """POMCP's queries per CPU-second on problem ``name`` at ``queries``, by backend (one speed line each). The
+    python backend runs fewer episodes (about 2000 decisions' worth of 1000-query searches in all)."""
+    problem, settings, backends, _ = problem_cases()[name]
     rates = {}
-    cases = [("tiger", Tiger(), PEER_SETTINGS), ("crying-baby", CryingBaby(), CRYING_BABY_SETTINGS)]
-    for name, problem, settings in cases:
-        for queries in (1000, 10000):
-            for backend in ("numba", "python"):
-                episodes = args.episodes if backend == "numba" else max(1, args.episodes // (4 * queries // 1000))
-                solver = POMCPSolver(tree_queries=queries, backend=backend, seed=0, **settings)
-                rates[(name, backend, queries)] = speed_case(name, problem, "pomcp", solver, episodes)
+    for backend in backends:
+        if name == "rocksample":
+            episodes = max(1, args.episodes // 4)
+        else:
+            episodes = args.episodes if backend == "numba" else max(1, args.episodes // (4 * queries // 1000))
+        solver = POMCPSolver(tree_queries=queries, backend=backend, seed=0, **settings)
+        rates[backend] = speed_case(name, problem, "pomcp", solver, episodes, **more)
+    return rates
+
+
+def speed(args, pomcp: bool) -> None:
+    """Every speed case; POMCP's (the peer ratios' cases) only when ``pomcp`` (else ``peer`` runs them, in
+    rounds beside the peer)."""
+    for name, (problem, settings, _, budgets) in problem_cases().items():
+        for queries in budgets if pomcp else ():
+            pomcp_block(args, name, queries)
+        if name == "rocksample":
+            continue
         few = max(1, args.episodes // 4)
         speed_case(name, problem, "pomcp-dpw", DPWSolver(tree_queries=1000, seed=0, **settings), few)
         rollout = {k: v for k, v in settings.items() if k in ("depth", "rollout")}
         speed_case(name, problem, "rollout", RolloutSolver(tree_queries=1000, seed=0, **rollout), few)
-    # RockSample(7, 8), written in plain Python: its 12,545 states make no small table, so the python backend only
-    solver = POMCPSolver(tree_queries=1000, backend="python", seed=0, **ROCKSAMPLE_SETTINGS)
-    rates[("rocksample", "python", 1000)] = speed_case("rocksample", RockSample(), "pomcp", solver,
-                                                       max(1, args.episodes // 4))
-    return rates
 
 
 def crying_baby_peer_command(queries: int, *extra: str) -> list[str]:
@@ -133,29 +154,55 @@ def peer_available(bench: str, script: pathlib.Path) -> bool:
     return False
 
 
-def peer(args, rates: dict) -> None:
+def peer_rate(command: list[str], **more) -> float:
+    """Run one peer measurement; print its line (with ``more``); return its simulations per CPU-second."""
+    out = subprocess.run(command, capture_output=True, text=True, check=True)
+    line = json.loads(out.stdout.strip().splitlines()[-1])
+    rate = line["num_sims"] / line["median_plan_cpu_s"]
+    emit(bench="peer", **(line | {"sims_per_cpu_s": round(rate)}), **more)
+    return rate
+
+
+def peer(args) -> None:
+    """For each (problem, budget): ``--rounds`` rounds of our POMCP block (every backend) and the peer's, the
+    order alternating (ours first in even rounds), so that a change of the machine's load between rounds hits
+    both; a ``ratio-round`` line per round and backend, then a ``ratio`` line: the median of the rounds' ratios
+    (``ratio``) beside each round's (``round_ratios``) and the median rates."""
     def bench(problem):
         return lambda q: [sys.executable, str(PEER), "--sims", str(q), "--decisions", str(args.decisions),
                           "--problems", problem]
 
-    commands = {"tiger": (PEER, bench("tiger"), (1000, 10000)),
+    commands = {"tiger": (PEER, bench("tiger")),
                 "crying-baby": (PEER_CRYING_BABY, lambda q: crying_baby_peer_command(q, "--decisions",
-                                                                                     str(args.decisions)),
-                                (1000, 10000)),
-                "rocksample": (PEER, bench("rocksample"), (1000,))}
-    for problem, (script, command, budgets) in commands.items():
+                                                                                     str(args.decisions))),
+                "rocksample": (PEER, bench("rocksample"))}
+    for problem, (script, command) in commands.items():
+        budgets = problem_cases()[problem][3]
         if not peer_available("peer", script):
+            for queries in budgets:
+                pomcp_block(args, problem, queries)
             continue
         for queries in budgets:
-            out = subprocess.run(command(queries), capture_output=True, text=True, check=True)
-            line = json.loads(out.stdout.strip().splitlines()[-1])
-            peer_rate = line["num_sims"] / line["median_plan_cpu_s"]
-            emit(bench="peer", **(line | {"sims_per_cpu_s": round(peer_rate)}))
-            for backend in ("numba", "python"):
-                ours = rates.get((problem, backend, queries))
-                if ours is not None:
-                    emit(bench="ratio", problem=problem, queries=queries, backend=backend, ours_per_cpu_s=round(ours),
-                         peer_per_cpu_s=round(peer_rate), ratio=round(ours / peer_rate, 2))
+            ours: dict[str, list[float]] = {}
+            theirs: list[float] = []
+            for r in range(args.rounds):
+                if r % 2 == 1:
+                    theirs.append(peer_rate(command(queries), round=r))
+                rates = pomcp_block(args, problem, queries, round=r)
+                if r % 2 == 0:
+                    theirs.append(peer_rate(command(queries), round=r))
+                for backend, rate in rates.items():
+                    ours.setdefault(backend, []).append(rate)
+                    emit(bench="ratio-round", problem=problem, queries=queries, backend=backend, round=r,
+                         ours_per_cpu_s=round(rate), peer_per_cpu_s=round(theirs[-1]),
+                         ratio=round(rate / theirs[-1], 2))
+            for backend, rates in ours.items():
+                per_round = [mine / peer for mine, peer in zip(rates, theirs, strict=True)]
+                emit(bench="ratio", problem=problem, queries=queries, backend=backend,
+                     ours_per_cpu_s=round(statistics.median(rates)), peer_per_cpu_s=round(statistics.median(theirs)),
+                     ratio=round(statistics.median(per_round), 2), rounds=args.rounds,
+                     round_ratios=[round(x, 2) for x in per_round], ratio_min=round(min(per_round), 2),
+                     ratio_max=round(max(per_round), 2))
 
 
 def peer_returns_subprocess(episodes: int, sims: int, seed: int) -> None:
@@ -304,6 +351,7 @@ def main() -> None:
                         default="speed,peer,peer-returns,crying-baby-peer-returns,tiger,crying-baby,light-dark")
     parser.add_argument("--episodes", type=int, default=100, help="episodes per speed case and crying baby / 2")
     parser.add_argument("--decisions", type=int, default=20, help="decisions the peer times")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of ours then the peer's per peer ratio")
     parser.add_argument("--tiger-episodes", type=int, default=1000)
     parser.add_argument("--tiger-queries", type=lambda s: [int(x) for x in s.split(",")], default=[2000])
     parser.add_argument("--light-dark-episodes", type=int, default=200)
@@ -317,12 +365,13 @@ def main() -> None:
         return
     if args.quick:
         args.episodes, args.decisions, args.tiger_episodes, args.light_dark_episodes = 4, 5, 10, 5
-        args.peer_episodes = 2
+        args.peer_episodes, args.rounds = 2, 2
         args.tiger_queries, args.light_dark_queries = [500], 200
     sections = set(args.sections.split(","))
-    rates = speed(args) if "speed" in sections or "peer" in sections else {}
+    if "speed" in sections:
+        speed(args, pomcp="peer" not in sections)
     if "peer" in sections:
-        peer(args, rates)
+        peer(args)
     if "peer-returns" in sections:
         peer_returns(args)
     if "crying-baby-peer-returns" in sections:
