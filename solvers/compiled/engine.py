@@ -34,18 +34,20 @@ import numpy as np
 from pomdpkit.compiled_random import integers, uniform
 
 # config: the float64 vector of the search's settings
-DEPTH, GAMMA, K_O, ALPHA_O, INIT_N, INIT_Q, LEAF_KIND, LEAF_VALUE, EXPAND, N_ACTIONS, WEIGHTED = range(11)
-CONFIG_SIZE = 11
+DEPTH, GAMMA, K_O, ALPHA_O, INIT_N, INIT_Q, LEAF_KIND, LEAF_VALUE, EXPAND, N_ACTIONS, WEIGHTED, SPREAD = range(12)
+CONFIG_SIZE = 12
 LEAF_CONSTANT, LEAF_RANDOM, LEAF_ESTIMATE = 0, 1, 2
 
 
 def config(depth: int, gamma: float, n_actions: int, k_o: float = math.inf, alpha_o: float = 1.0, init_n: int = 0,
            init_q: float = 0.0, leaf_kind: int = LEAF_RANDOM, leaf_value: float = 0.0, expand: bool = True,
-           weighted: bool = False):
-    """The settings vector ``search`` reads."""
+           weighted: bool = False, spread: bool = True):
+    """The settings vector ``search`` reads; ``spread``: keep each history's least and greatest simulated return
+    (``h_low``, ``h_high``: what a criterion with ``reads_spread`` reads; False leaves them at their start)."""
     values = np.zeros(CONFIG_SIZE)
-    values[[DEPTH, GAMMA, K_O, ALPHA_O, INIT_N, INIT_Q, LEAF_KIND, LEAF_VALUE, EXPAND, N_ACTIONS, WEIGHTED]] = (
-        depth, gamma, k_o, alpha_o, init_n, init_q, leaf_kind, leaf_value, float(expand), n_actions, float(weighted))
+    values[[DEPTH, GAMMA, K_O, ALPHA_O, INIT_N, INIT_Q, LEAF_KIND, LEAF_VALUE, EXPAND, N_ACTIONS, WEIGHTED, SPREAD]] = (
+        depth, gamma, k_o, alpha_o, init_n, init_q, leaf_kind, leaf_value, float(expand), n_actions, float(weighted),
+        float(spread))
     return values
 
 
@@ -123,10 +125,10 @@ def random_rollout(step, is_terminal, data, state, steps, n_actions, gamma, stre
 
 
 @numba.njit(cache=True)
-def backup(path_h, path_a, rewards, length, value, gamma, h_visits, h_low, h_high, a_visits, a_value):
+def backup(path_h, path_a, rewards, length, value, gamma, h_visits, h_low, h_high, a_visits, a_value, spread):
     """Back a simulation's return up its path: from the leaf ``value``, through ``length`` (history, action,
-    reward) steps, update each action node's visits and running mean return, and each history's visits and the
-    range of the returns simulated from it."""
+    reward) steps, update each action node's visits and running mean return, and each history's visits and (when
+    ``spread``) the range of the returns simulated from it."""
     for i in range(length - 1, -1, -1):
         value = rewards[i] + gamma * value
         a, h = path_a[i], path_h[i]
@@ -134,10 +136,11 @@ def backup(path_h, path_a, rewards, length, value, gamma, h_visits, h_low, h_hig
         a_visits[a] = n
         a_value[a] += (value - a_value[a]) / n
         h_visits[h] += 1
-        if value < h_low[h]:
-            h_low[h] = value
-        if value > h_high[h]:
-            h_high[h] = value
+        if spread:  # two more cache lines a step, read only by a criterion with reads_spread
+            if value < h_low[h]:
+                h_low[h] = value
+            if value > h_high[h]:
+                h_high[h] = value
 
 
 @numba.njit(cache=True)
@@ -167,15 +170,19 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
      a_visits, a_value, a_first_child, a_children, a_arrivals, p_state, p_reward, p_next, p_weight, used) = tree
     depth, gamma, n_actions = int(config[DEPTH]), config[GAMMA], int(config[N_ACTIONS])
     k_o, alpha_o, expand = config[K_O], config[ALPHA_O], config[EXPAND] != 0.0
-    widening, weighted = math.isfinite(k_o), config[WEIGHTED] != 0.0
+    widening, weighted, spread = math.isfinite(k_o), config[WEIGHTED] != 0.0, config[SPREAD] != 0.0
+    # a particle's reward is read only by a widening revisit or a weighted draw, its weight and a node's total
+    # weight only by a weighted draw, an action's arrivals only by a widening revisit: POMCP writes none of them
+    # (each is one more cache line a tree step)
+    keep_rewards = widening or weighted
     init_n, init_q = int(config[INIT_N]), config[INIT_Q]
     leaf_kind, leaf_value = int(config[LEAF_KIND]), config[LEAF_VALUE]
     path_h = np.empty(depth, np.int64)
     path_a = np.empty(depth, np.int64)
     rewards = np.empty(depth)
     size = roots.shape[1]
-    # the current state lives in the buffer ``here``, copied in element by element: a view (roots[i], p_state[p])
-    # kept across steps costs a reference count in and out per step
+    # the current state lives in the buffer ``here``, copied in element by element, and a step writes into
+    # ``there``: a view (roots[i], p_state[p]) taken or kept across steps costs a reference count in and out
     here, there = np.empty(size), np.empty(size)
     done, max_depth = 0, 0
     while done < queries:
@@ -191,8 +198,8 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
             path_a[d] = chosen
             d += 1
             if not widening or a_children[chosen] < k_o * (a_visits[chosen] + 1) ** alpha_o:
-                p = used[1]  # the next free particle: the step writes the next state straight into it
-                reward, key = step(here, chosen - first, stream, model_data, p_state[p])
+                p = used[1]  # the next free particle: the next state is kept in it
+                reward, key = step(here, chosen - first, stream, model_data, there)
                 rewards[d - 1] = reward
                 child = -1
                 if expand and key >= 0:  # a discrete observation: an existing child may hold it already
@@ -206,27 +213,38 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
                     child = _new_history(chosen, key, d, n_actions, init_n, init_q, h_visits, h_arrivals, h_depth,
                                          h_key, h_sibling, h_head, h_count, h_low, h_high, h_weight, a_visits,
                                          a_value, a_first_child, a_children, a_arrivals, used)
+                redrawn = False
                 if expand:  # keep the particle in its node
                     used[1] += 1
-                    p_reward[p] = reward
+                    for j in range(size):
+                        p_state[p, j] = there[j]
                     p_next[p] = h_head[child]
                     h_head[child] = p
                     h_count[child] += 1
-                    p_weight[p] = 1.0  # it produced the node's observation: a draw from the node's posterior
-                    if weighted and is_new:
-                        h_observation[child, :] = observe(p_state[p], chosen - first, stream, model_data)
-                        p_weight[p] = math.exp(log_likelihood(h_observation[child], chosen - first, p_state[p],
-                                                              model_data))
-                    h_weight[child] += p_weight[p]
-                    if weighted and not is_new:
-                        p = _draw_by_weight(child, stream, h_head, h_count, h_weight, p_next, p_weight)
-                        rewards[d - 1] = p_reward[p]
-                for j in range(size):
-                    here[j] = p_state[p, j]
+                    if keep_rewards:
+                        p_reward[p] = reward
+                    if weighted:
+                        p_weight[p] = 1.0  # it produced the node's observation: a draw from the node's posterior
+                        if is_new:
+                            h_observation[child, :] = observe(there, chosen - first, stream, model_data)
+                            p_weight[p] = math.exp(log_likelihood(h_observation[child], chosen - first, there,
+                                                                  model_data))
+                        h_weight[child] += p_weight[p]
+                        if not is_new:
+                            p = _draw_by_weight(child, stream, h_head, h_count, h_weight, p_next, p_weight)
+                            rewards[d - 1] = p_reward[p]
+                            redrawn = True
+                if redrawn:
+                    for j in range(size):
+                        here[j] = p_state[p, j]
+                else:
+                    for j in range(size):
+                        here[j] = there[j]
                 if is_new:
                     if expand:
                         h_arrivals[child] = 1
-                        a_arrivals[chosen] += 1
+                        if widening:
+                            a_arrivals[chosen] += 1
                     if d < depth and not is_terminal(here, model_data):
                         if leaf_kind == LEAF_RANDOM:
                             value = random_rollout(rollout_step, is_terminal, model_data, here, depth - d,
@@ -262,9 +280,10 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
                     here[j] = p_state[p, j]
                 rewards[d - 1] = p_reward[p]
             h_arrivals[child] += 1
-            a_arrivals[chosen] += 1
+            if widening:
+                a_arrivals[chosen] += 1
             h = child
-        backup(path_h, path_a, rewards, d, value, gamma, h_visits, h_low, h_high, a_visits, a_value)
+        backup(path_h, path_a, rewards, d, value, gamma, h_visits, h_low, h_high, a_visits, a_value, spread)
         if d > max_depth:
             max_depth = d
         done += 1
