@@ -311,9 +311,10 @@ def test_cli_report_only_rewrites_the_report_from_the_file(tmp_path, capsys):
 def test_settings_and_filters_parse_python_literals():
     assert parse_settings(["planner.tree_queries=500", "env.turn=left", "pomcp-improved.rollout.lookahead=40"]) == {
         "planner": {"tree_queries": 500}, "pomcp": {}, "pomcp-improved": {"rollout": {"lookahead": 40}}, "pomcpow": {},
-        "courteous": {}, "ttc": {}, "random": {}, "problem": {}, "env": {"turn": "left"}}
+        "pomcp-occluded": {}, "courteous": {}, "ttc": {}, "random": {}, "problem": {}, "env": {"turn": "left"}}
     assert parse_only(["threshold=4.5", "policy=ttc"]) == {"threshold": 4.5, "policy": "ttc"}
-    with pytest.raises(UsageError, match="GROUP one of planner, pomcp, pomcp-improved, pomcpow, courteous, ttc"):
+    with pytest.raises(UsageError, match="GROUP one of planner, pomcp, pomcp-improved, pomcpow, pomcp-occluded, "
+                                         "courteous, ttc"):
         parse_settings(["tree_queries=5"])
     assert json.loads(json.dumps(experiment_config(EXPERIMENTS["density"], 3, {"env": {"timeout": 30}})))[
         "env"] == {"timeout": 30}

@@ -25,6 +25,7 @@ from .policies.presets import (
     PLANNER_PRESETS,
     courteous_planner,
     improved_planner,
+    occluded_planner,
     paper_planner,
     pomcpow_planner,
 )
@@ -41,7 +42,8 @@ __all__ = [
     "TJunction", "InitialScene", "TJunctionState", "MotionModel", "SensorModel",
     "TJunctionBelief", "TJunctionUpdater",
     "TTCPolicy", "TTCRolloutPolicy", "TTCRolloutEstimator", "IDMParameters", "RandomRolloutPolicy",
-    "RandomTJunctionPolicy", "paper_planner", "improved_planner", "pomcpow_planner", "courteous_planner",
+    "RandomTJunctionPolicy", "paper_planner", "improved_planner", "pomcpow_planner", "occluded_planner",
+    "courteous_planner",
     "YieldingParameters",
     "YieldingRolloutPolicy", "YieldingRolloutEstimator", "PLANNER_PRESETS",
 ]

@@ -40,15 +40,17 @@ from .definitions import write_report as write_experiment_report
 from .rows import PLANNER_ROWS, POLICIES, ROWS, SETTINGS_GROUPS
 
 SETTINGS_HELP = ("override a setting, GROUP.KEY=VALUE with GROUP planner (every planner row: pomcp, "
-                 "pomcp-improved, pomcpow, courteous), a policy's name (that row only, over planner.*), problem "
-                 "(the planning model) or env (the SUMO world). A planner KEY is a parameter of its solver "
-                 "(POMCP-DPW or POMCPOW), stop_line_threshold (None: no stop-line rule), safety_check (False: no "
-                 "replacing of a doomed action) or rollout.NAME, a "
-                 "parameter of the row's rollout (pomcp: threshold, max_acceleration, desired_speed, delta; "
-                 "pomcp-improved, pomcpow and courteous: the YieldingParameters fields and rollout_steps), and for "
-                 "courteous imposed_braking, comfortable_braking and reaction.NAME (the DriverReaction fields); a "
-                 "ttc KEY consecutive_checks or idm.NAME. A bad KEY is refused naming the valid ones. E.g. --set "
-                 "planner.tree_queries=500 --set pomcp-improved.rollout.lookahead=40 --set env.timeout=30")
+                 "pomcp-improved, pomcpow, pomcp-occluded, courteous), a policy's name (that row only, over "
+                 "planner.*), problem (the planning model) or env (the SUMO world). A planner KEY is a parameter "
+                 "of its solver (POMCP-DPW or POMCPOW), stop_line_threshold (None: no stop-line rule), "
+                 "safety_check (False: no replacing of a doomed action), occluded_collision_margin (m, the "
+                 "collision margin it plans with where the cell has buildings; None: problem.collision_margin) or "
+                 "rollout.NAME, a parameter of the row's rollout (pomcp: threshold, max_acceleration, "
+                 "desired_speed, delta; pomcp-improved, pomcpow, pomcp-occluded and courteous: the "
+                 "YieldingParameters fields and rollout_steps), and for courteous imposed_braking, "
+                 "comfortable_braking and reaction.NAME (the DriverReaction fields); a ttc KEY consecutive_checks "
+                 "or idm.NAME. A bad KEY is refused naming the valid ones. E.g. --set planner.tree_queries=500 "
+                 "--set pomcp-improved.rollout.lookahead=40 --set env.timeout=30")
 POLICIES_HELP = {
     "pomcp": "POMCP-DPW with the paper's parameters (paper_planner)",
     "pomcp-improved": "the planner beyond the paper (improved_planner: yielding rollout with a free-road tail, "
@@ -58,6 +60,10 @@ POLICIES_HELP = {
     "pomcpow": "POMCPOW with the improved planner's configuration (pomcpow_planner: 2000 queries, yielding rollout, "
                "depth 40, stop-line yield rule; observation nodes hold weighted beliefs); the report adds its "
                "paired difference in time to cross against pomcp-improved and pomcp on the same traffic",
+    "pomcp-occluded": "pomcp-improved without the planning model's collision margin behind buildings "
+                      "(occluded_planner, occluded_collision_margin 0; at the open junction it is pomcp-improved); "
+                      "the report adds its paired difference in time to cross against pomcp-improved and ttc on the "
+                      "same traffic",
     "courteous": "for dense traffic (courteous_planner): the improved planner's search in a model whose drivers "
                  "brake for an ego in their way, at a cost per m/s^2 of the braking it imposes beyond a comfortable "
                  "level, without the stop-line rule; the report adds its paired difference in time to cross "

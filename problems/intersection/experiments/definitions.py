@@ -15,8 +15,10 @@ runner, ``pomdpkit.experiment.runner``), then :func:`write_report` writes ``DIR/
   right turn alone is extended by the left turn's cells.
 - ``fidelity``: the planning model's position-prediction error against SUMO by horizon (``fidelity.py``).
 - ``occlusion``: TTC, the improved planner and POMCPOW behind the ``corners`` buildings and at the open junction
-  (``none``), both turns, density 0.2, on the same traffic: a cell's ``occlusion`` sets the planning model's and
-  the SUMO world's (TTC sees only the visible cars; the planners plan with phantom cars where the view is hidden).
+  (``none``), and the improved planner without the collision margin (``pomcp-occluded``) behind the buildings
+  (at the open junction it is ``pomcp-improved``), both turns, density 0.2, on the same traffic: a cell's
+  ``occlusion`` sets the planning model's and the SUMO world's (TTC sees only the visible cars; the planners plan
+  with phantom cars where the view is hidden).
 
 Seeds: episode i of a cell uses ``derive_seed(seed, "turn=..,density=..", i)``: every policy and parameter value
 meets the same traffic in episode i (common random numbers), whatever the workers.
@@ -79,6 +81,9 @@ DENSITIES = _grid(0.1, 0.9, 0.1)
 """Traffic densities of Fig. 7 (vehicles per second, both directions together)."""
 OCCLUSIONS = ("none", "corners")
 """The building layouts of the occlusion experiment (``geometry.OCCLUSION_LAYOUTS``)."""
+TABLE_POLICIES = tuple(p for p in POLICIES if p != "pomcp-occluded")
+"""The policies of Tables II and III: every row but ``pomcp-occluded``, which is ``pomcp-improved`` at the open
+junction."""
 
 
 @attrs.frozen
@@ -112,7 +117,7 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
     Experiment("tables", "Tables II and III: POMCP-DPW (the paper's planner, pomcp, the improved one, "
                "pomcp-improved, and the courteous one, courteous), POMCPOW (pomcpow), TTC (4.5 s) and random, right "
                "and left turns, density 0.2",
-               [_cell(p, turn) for turn in ("right", "left") for p in POLICIES]),
+               [_cell(p, turn) for turn in ("right", "left") for p in TABLE_POLICIES]),
     Experiment("threshold", "Fig. 5: TTC metrics against the threshold (0.1-5.0 s), right turn, density 0.2",
                [_cell("ttc", threshold=t) for t in THRESHOLDS],
                metrics=("collision_rate", "time_to_cross", "braking_time", "waiting_time")),
@@ -130,9 +135,11 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
                                                                  _cell("ttc", ego="ttc")], metrics=(), episodes=20),
     Experiment("occlusion", "Buildings at the corners (occlusion=corners) against the open junction (none) on the "
                "same traffic: TTC (sees only visible cars), pomcp-improved and pomcpow (phantom cars where hidden, "
-               "creeping to look), both turns, density 0.2",
+               "creeping to look), and pomcp-occluded (pomcp-improved without the collision margin) behind the "
+               "buildings, both turns, density 0.2",
                [_cell(p, turn, occlusion=o) for turn in ("right", "left") for o in OCCLUSIONS
-                for p in ("ttc", "pomcp-improved", "pomcpow")],
+                for p in ("ttc", "pomcp-improved", "pomcpow", "pomcp-occluded")
+                if o != "none" or p != "pomcp-occluded"],
                metrics=("collision_rate", "success_rate", "timeout_rate", "time_to_cross", "braking_time")),
 )}
 
@@ -148,6 +155,10 @@ def select_cells(experiment: Experiment, only: Mapping[str, Any]) -> Experiment:
         raise ValueError(f"no cell of {experiment.name} has {dict(only)}")
     return attrs.evolve(experiment, cells=cells)
 
+
+LATER_ROWS = ("pomcp-occluded",)
+"""Rows added after results files were written: an experiment that does not run one and has no settings for it
+leaves its empty group out of the configuration, so that those files still resume."""
 
 CELL_SETTINGS = {"problem": ("turn",), "env": ("turn", "density")}
 """The settings of the planning model and the SUMO world that come from each cell (its turn and density), hence
@@ -190,7 +201,8 @@ def experiment_config(experiment: Experiment, seed: int, overrides: Mapping[str,
                                 f"sets its own {' and '.join(clash)} ({listed}); pick cells with --only "
                                 f"{clash[0]}=VALUE, or run one episode elsewhere with pomdpkit intersection "
                                 f"--{clash[0].replace('_', '-')} VALUE")
-    groups = {group: dict(sorted(overrides.get(group, {}).items())) for group in SETTINGS_GROUPS}
+    groups = {group: dict(sorted(overrides.get(group, {}).items())) for group in SETTINGS_GROUPS
+              if group not in LATER_ROWS or overrides.get(group) or group in experiment.policies}
     return {"experiment": experiment.name, "seed": int(seed), **groups,
             "effective": effective_settings(experiment, groups)}
 

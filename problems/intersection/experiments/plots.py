@@ -12,8 +12,8 @@ from pathlib import Path
 from . import paper
 from .tables import METRICS, POLICY_NAMES, fidelity_summary, group, summarize
 
-COLOURS = {"pomcp": "black", "pomcp-improved": "tab:green", "pomcpow": "tab:purple", "courteous": "tab:orange",
-           "ttc": "tab:blue", "random": "tab:red"}
+COLOURS = {"pomcp": "black", "pomcp-improved": "tab:green", "pomcpow": "tab:purple", "pomcp-occluded": "tab:olive",
+           "courteous": "tab:orange", "ttc": "tab:blue", "random": "tab:red"}
 PAPER_STYLE = {"linestyle": "--", "linewidth": 1.2, "alpha": 0.7}
 
 
@@ -120,8 +120,9 @@ def plot_tables(records: Sequence[Mapping], path: Path) -> Path:
     plt = pyplot()
     metrics = paper.METRICS
     fig, axes = plt.subplots(1, len(metrics), figsize=(3.4 * len(metrics), 3.6))
-    groups = [(turn, policy) for turn in ("right", "left") for policy in POLICY_NAMES]
     summary = summarize(records, ("turn", "policy"), metrics)
+    groups = [(turn, policy) for turn in ("right", "left") for policy in POLICY_NAMES
+              if (turn, policy) in summary or policy in paper.TABLES[turn]]
     for ax, metric in zip(axes, metrics, strict=True):
         for i, key in enumerate(groups):
             if key in summary:

@@ -4,6 +4,7 @@ is the policy's kind and whose fields are its parameters (``policies/parameters.
 - ``pomcp``: POMCP-DPW with the paper's parameters (``presets.PAPER``);
 - ``pomcp-improved``: the planner beyond the paper (``presets.IMPROVED``);
 - ``pomcpow``: POMCPOW with the improved configuration (``presets.POMCPOW``);
+- ``pomcp-occluded``: the improved planner without the collision margin behind buildings (``presets.OCCLUDED``);
 - ``courteous``: for dense traffic, planning with drivers who react to the ego (``presets.COURTEOUS``);
 - ``ttc``: the paper's TTC baseline (:class:`TTCRow`), with the cell's threshold;
 - ``random``: uniformly random accelerations (:class:`RandomRow`).
@@ -11,7 +12,8 @@ is the policy's kind and whose fields are its parameters (``policies/parameters.
 Settings, ``--set GROUP.KEY=VALUE``: ``planner.KEY`` applies to every planner row, ``ROW.KEY`` to that row only (and
 wins over ``planner.KEY``). KEY is any setting of the row: for a planner a parameter of its solver (``tree_queries``,
 ``depth``, ...), ``stop_line_threshold`` (None: no stop-line rule), ``safety_check`` (False: no replacing of a
-doomed action, ``safety.SafetyCheck``) or ``rollout.NAME``, a parameter of its leaf
+doomed action, ``safety.SafetyCheck``), ``occluded_collision_margin`` (m, the margin it plans with where the cell has
+buildings; None: the planning model's, ``problem.collision_margin``) or ``rollout.NAME``, a parameter of its leaf
 estimator (the paper's TTC rollout: ``threshold`` and the IDM's; the yielding rollout: the ``YieldingParameters``
 fields and ``rollout_steps``); for TTC ``consecutive_checks`` or an IDM parameter. A bad KEY is refused naming the
 valid ones. In Python the settings are nested: ``{"pomcp-improved": {"rollout": {"lookahead": 40}}}``.
@@ -33,7 +35,7 @@ import attrs
 
 from ..policies.baselines import IDMParameters, RandomTJunctionPolicy, TTCPolicy
 from ..policies.parameters import Row
-from ..policies.presets import COURTEOUS, IMPROVED, PAPER, POMCPOW, PlannerRow
+from ..policies.presets import COURTEOUS, IMPROVED, OCCLUDED, PAPER, POMCPOW, PlannerRow
 
 
 @attrs.frozen
@@ -65,6 +67,7 @@ ROWS: dict[str, Row] = {
     "pomcp": PAPER,
     "pomcp-improved": IMPROVED,
     "pomcpow": POMCPOW,
+    "pomcp-occluded": OCCLUDED,
     "courteous": COURTEOUS,
     "ttc": TTCRow(),
     "random": RandomRow(),

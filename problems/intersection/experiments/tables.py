@@ -21,9 +21,11 @@ from . import paper
 
 Z95 = 1.959963984540054  # two-sided 95 % quantile of the standard normal
 POLICY_NAMES = {"pomcp": "POMCP-DPW", "pomcp-improved": "POMCP-DPW improved", "pomcpow": "POMCPOW",
-                "courteous": "POMCP-DPW courteous", "ttc": "TTC", "random": "random"}
+                "pomcp-occluded": "POMCP-DPW occluded", "courteous": "POMCP-DPW courteous", "ttc": "TTC",
+                "random": "random"}
 """Display names of the policies, in the tables' order."""
 PAIRED = {"pomcp-improved": ("ttc", "pomcp"), "pomcpow": ("pomcp-improved", "pomcp"),
+          "pomcp-occluded": ("pomcp-improved", "ttc"),
           "courteous": ("ttc", "pomcp-improved", "pomcp")}
 """The policies beyond the paper, each with the policies its paired differences are taken against."""
 
@@ -328,6 +330,11 @@ def report_markdown(experiment, records: Sequence[Mapping]) -> str:
             if ours:
                 lines.append(_section(f"Occluded (corners) and open (none) junction, {turn} turn, density 0.2",
                                       _occlusion_table(ours, metrics)))
+            for policy in PAIRED:
+                paired = _paired_table(ours, policy, ("occlusion",), lambda _: None)
+                if paired:
+                    lines.append(_section(f"{POLICY_NAMES[policy]} on the same traffic, by building layout "
+                                          f"({turn} turn)", paired_note(policy) + paired))
     else:
         raise ValueError(f"no report for experiment {name!r}")
     config = json.dumps(first["config"], sort_keys=True, indent=1)

@@ -1,9 +1,10 @@
 """The T-junction's planners as data: :class:`PlannerRow` (a solver configuration, its leaf estimator inside, and
 the stop-line rule), :class:`CourteousRow` (a planner row planning with drivers who react to the ego and a cost of
-the braking it imposes on them) and the four configured ones, :data:`PAPER` (POMCP-DPW with the paper's
+the braking it imposes on them) and the five configured ones, :data:`PAPER` (POMCP-DPW with the paper's
 parameters), :data:`IMPROVED` (the planner beyond the paper), :data:`POMCPOW` (POMCPOW with the improved
-configuration) and :data:`COURTEOUS` (for dense traffic), with their builders :func:`paper_planner`,
-:func:`improved_planner`, :func:`pomcpow_planner`, :func:`courteous_planner` and :data:`PLANNER_PRESETS`, the
+configuration), :data:`OCCLUDED` (the improved planner without the collision margin behind buildings) and
+:data:`COURTEOUS` (for dense traffic), with their builders :func:`paper_planner`, :func:`improved_planner`,
+:func:`pomcpow_planner`, :func:`occluded_planner`, :func:`courteous_planner` and :data:`PLANNER_PRESETS`, the
 builders by name.
 """
 
@@ -23,6 +24,13 @@ from .rollouts import TTCRolloutEstimator, YieldingRolloutEstimator
 from .safety import SafetyCheck
 
 
+def _optional_margin(instance, attribute, value) -> None:
+    if value is not None and not (isinstance(value, int | float) and not isinstance(value, bool) and 0 <= value < inf):
+        raise ValueError(
+            f"{attribute.name} must be a collision margin in m >= 0 or None (the cell's model's), got {value!r}"
+        )
+
+
 def _optional_threshold(instance, attribute, value) -> None:
     if value is not None and not (isinstance(value, int | float) and not isinstance(value, bool) and 0 < value < inf):
         raise ValueError(
@@ -34,21 +42,37 @@ def _optional_threshold(instance, attribute, value) -> None:
 class PlannerRow(Row):
     """A planner as data: ``solver``, a solver configuration (``make_solver``'s value) whose ``rollout`` is a
     leaf estimator not yet bound to a problem, and ``stop_line_threshold`` (s), the TTC gap check of
-    :class:`StopLineYield` around the planner (None: none), and ``safety_check``, whether the planner's action goes
-    through :class:`SafetyCheck` (an action that collides on every noise-free continuation is replaced). Its
-    settings are the solver's parameters (its seed aside), ``rollout`` (the estimator's parameters),
-    ``stop_line_threshold`` and ``safety_check`` (see ``parameters.py``)."""
+    :class:`StopLineYield` around the planner (None: none), ``safety_check``, whether the planner's action goes
+    through :class:`SafetyCheck` (an action that collides on every noise-free continuation is replaced), and
+    ``occluded_collision_margin`` (m), the collision margin the row plans with where the cell's model has buildings
+    (its ``occlusion`` is not ``none``; None: the model's margin everywhere). Its settings are the solver's
+    parameters (its seed aside), ``rollout`` (the estimator's parameters), ``stop_line_threshold``,
+    ``safety_check`` and ``occluded_collision_margin`` (see ``parameters.py``)."""
 
     per_episode = ("seed", "rng")  # from each episode's seed
 
     solver: Any = attrs.field(metadata=INLINE)
     stop_line_threshold: float | None = attrs.field(default=None, validator=_optional_threshold)
     safety_check: bool = attrs.field(default=False, validator=attrs.validators.instance_of(bool))
+    occluded_collision_margin: float | None = attrs.field(default=None, validator=_optional_margin)
+
+    def planning_model(self, problem):
+        """``problem`` (a ``TJunction``, the cell's model) as this row plans in it: with
+        ``occluded_collision_margin`` where it has buildings."""
+        if self.occluded_collision_margin is None or problem.occlusion == "none":
+            return problem
+        return attrs.evolve(problem, collision_margin=float(self.occluded_collision_margin))
 
     def record(self, problem) -> dict[str, Any]:
         """The row's parameters with ``backend`` as the planner on ``problem`` runs it ("numba" or "python", what
-        "auto" resolves to: the backends draw different random streams)."""
-        return {**self.parameters(), "backend": self.bound(problem).backend_for(problem)}
+        "auto" resolves to: the backends draw different random streams). ``occluded_collision_margin`` is left out
+        when None (the cell's model's margin, recorded with the model), so results files written before it
+        existed still resume."""
+        parameters = self.parameters()
+        if self.occluded_collision_margin is None:
+            del parameters["occluded_collision_margin"]
+        problem = self.planning_model(problem)
+        return {**parameters, "backend": self.bound(problem).backend_for(problem)}
 
     def bound(self, problem, seed: int | None = None):
         """The solver configuration for ``problem``: its rollout bound to it, its seed ``seed``."""
@@ -57,7 +81,9 @@ class PlannerRow(Row):
         return attrs.evolve(self.solver, rollout=bind(problem) if bind else rollout, seed=seed)
 
     def build(self, problem, seed: int | None = None):
-        """The planner (a ``pomdpkit.Policy``) for ``problem``, seeded with ``seed``."""
+        """The planner (a ``pomdpkit.Policy``) for ``problem``, seeded with ``seed``, planning in
+        :meth:`planning_model` of ``problem`` (the belief is ``problem``'s updater's)."""
+        problem = self.planning_model(problem)
         planner = self.bound(problem, seed).solve(problem)
         if self.safety_check:
             planner = SafetyCheck(planner, problem)
@@ -79,17 +105,12 @@ class CourteousRow(PlannerRow):
     comfortable_braking: float = attrs.field(default=2.5, validator=attrs.validators.ge(0))
 
     def planning_model(self, problem):
-        """``problem`` (a ``TJunction``) with this row's reacting drivers and cost of imposed braking."""
+        """``problem`` (a ``TJunction``) with this row's reacting drivers and cost of imposed braking (and a
+        planner row's margin behind buildings); the planner's belief is ``problem``'s: the same IMM."""
+        problem = super().planning_model(problem)
         reward = attrs.evolve(problem.reward_model, imposed_braking=self.imposed_braking,
                               comfortable_braking=self.comfortable_braking)
         return attrs.evolve(problem, reaction=self.reaction, reward_model=reward)
-
-    def record(self, problem) -> dict[str, Any]:
-        return super().record(self.planning_model(problem))
-
-    def build(self, problem, seed: int | None = None):
-        """The planner on :meth:`planning_model` of ``problem`` (its belief is ``problem``'s: the same IMM)."""
-        return super().build(self.planning_model(problem), seed)
 
 
 PAPER = PlannerRow(
@@ -132,6 +153,12 @@ beliefs (the compiled model's observe and observation log-likelihood kernels; th
 weights). The experiments' ``pomcpow`` row."""
 
 
+OCCLUDED = IMPROVED.with_settings({"occluded_collision_margin": 0.0}, "OCCLUDED")
+"""The improved planner without the planning model's collision margin behind buildings (issue 16): there the 0.5 m
+margin made it wait for a car standing for it at the near lane (README, Occluded views); at the open junction it
+is :data:`IMPROVED`. The experiments' ``pomcp-occluded`` row."""
+
+
 COURTEOUS = CourteousRow(IMPROVED.solver, stop_line_threshold=None)
 """For dense traffic (issue 16): the improved planner's search (depth 40, yielding rollout and free-road tail, 2000
 queries) in a model whose drivers brake for an ego in their way, without the stop-line rule, at a cost of 100 per
@@ -158,6 +185,11 @@ def pomcpow_planner(problem, seed: int | None = None, **settings: Any):
     return POMCPOW.with_settings(settings, "pomcpow_planner").build(problem, seed)
 
 
+def occluded_planner(problem, seed: int | None = None, **settings: Any):
+    """The :data:`OCCLUDED` planner for ``problem``; keywords set any of its settings."""
+    return OCCLUDED.with_settings(settings, "occluded_planner").build(problem, seed)
+
+
 def courteous_planner(problem, seed: int | None = None, **settings: Any):
     """The :data:`COURTEOUS` planner for ``problem``; keywords set any of its settings (``imposed_braking``,
     ``reaction`` as a ``DriverReaction`` or a mapping of its fields, any of the improved planner's)."""
@@ -165,5 +197,5 @@ def courteous_planner(problem, seed: int | None = None, **settings: Any):
 
 
 PLANNER_PRESETS = {"paper": paper_planner, "improved": improved_planner, "pomcpow": pomcpow_planner,
-                   "courteous": courteous_planner}
+                   "occluded": occluded_planner, "courteous": courteous_planner}
 """The planners' builders by name: ``builder(problem, seed, **settings)``."""
