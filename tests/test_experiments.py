@@ -345,8 +345,10 @@ def test_one_episode_command_refuses_settings_of_another_policy(capsys):
 
 def test_cli_help_names_the_policies_and_the_scoped_settings():
     text = " ".join(experiment_parser().format_help().split())
-    assert ("GROUP planner (every planner row: pomcp, pomcp-improved, pomcpow, courteous), a policy's name (that row "
-            "only, over planner.*)") in text
+    assert ("GROUP planner (every planner row: pomcp, pomcp-improved, pomcpow, pomcp-occluded, courteous), a policy's "
+            "name (that row only, over planner.*)") in text
+    assert "pomcp-occluded pomcp-improved without the planning model's collision margin behind buildings" in text
+    assert "occluded_collision_margin (m, the collision margin it plans with where the cell has buildings" in text
     assert "courteous for dense traffic (courteous_planner)" in text
     assert "pomcp-improved the planner beyond the paper (improved_planner" in text
     assert "pomcpow POMCPOW with the improved planner's configuration (pomcpow_planner: 2000 queries" in text
