@@ -311,9 +311,10 @@ def test_cli_report_only_rewrites_the_report_from_the_file(tmp_path, capsys):
 def test_settings_and_filters_parse_python_literals():
     assert parse_settings(["planner.tree_queries=500", "env.turn=left", "pomcp-improved.rollout.lookahead=40"]) == {
         "planner": {"tree_queries": 500}, "pomcp": {}, "pomcp-improved": {"rollout": {"lookahead": 40}}, "pomcpow": {},
-        "courteous": {}, "ttc": {}, "random": {}, "problem": {}, "env": {"turn": "left"}}
+        "pomcp-occluded": {}, "courteous": {}, "ttc": {}, "random": {}, "problem": {}, "env": {"turn": "left"}}
     assert parse_only(["threshold=4.5", "policy=ttc"]) == {"threshold": 4.5, "policy": "ttc"}
-    with pytest.raises(UsageError, match="GROUP one of planner, pomcp, pomcp-improved, pomcpow, courteous, ttc"):
+    with pytest.raises(UsageError, match="GROUP one of planner, pomcp, pomcp-improved, pomcpow, pomcp-occluded, "
+                                         "courteous, ttc"):
         parse_settings(["tree_queries=5"])
     assert json.loads(json.dumps(experiment_config(EXPERIMENTS["density"], 3, {"env": {"timeout": 30}})))[
         "env"] == {"timeout": 30}
@@ -344,8 +345,10 @@ def test_one_episode_command_refuses_settings_of_another_policy(capsys):
 
 def test_cli_help_names_the_policies_and_the_scoped_settings():
     text = " ".join(experiment_parser().format_help().split())
-    assert ("GROUP planner (every planner row: pomcp, pomcp-improved, pomcpow, courteous), a policy's name (that row "
-            "only, over planner.*)") in text
+    assert ("GROUP planner (every planner row: pomcp, pomcp-improved, pomcpow, pomcp-occluded, courteous), a policy's "
+            "name (that row only, over planner.*)") in text
+    assert "pomcp-occluded pomcp-improved without the planning model's collision margin behind buildings" in text
+    assert "occluded_collision_margin (m, the collision margin it plans with where the cell has buildings" in text
     assert "courteous for dense traffic (courteous_planner)" in text
     assert "pomcp-improved the planner beyond the paper (improved_planner" in text
     assert "pomcpow POMCPOW with the improved planner's configuration (pomcpow_planner: 2000 queries" in text
