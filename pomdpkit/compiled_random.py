@@ -155,3 +155,77 @@ def standard_normal(stream):
     if x < _X[i + 1]:
         return sign * x
     return sign * _rejected(stream, i, x)
+
+
+# --- the same draws on a stream held in four local variables -------------------------------------------------------
+# A kernel that draws many numbers in a loop (a rollout) loads the stream's words once, draws through these, and
+# stores them back at the end (:func:`load_words`, :func:`store_words`): the same numbers in the same order as the
+# functions above. Drawn from the array, every draw loads and stores its four words, and a store into any other
+# array between two draws (a state being written) forces them to be read back from memory, which lengthens the
+# chain of dependent operations that the draws form.
+
+
+@njit(cache=True, inline="always")
+def load_words(stream):
+    """The four words of ``stream`` as local values (s0, s1, s2, s3)."""
+    return stream[0], stream[1], stream[2], stream[3]
+
+
+@njit(cache=True, inline="always")
+def store_words(stream, s0, s1, s2, s3):
+    """Write the four words back into ``stream`` (its state after the draws made from them)."""
+    stream[0], stream[1], stream[2], stream[3] = s0, s1, s2, s3
+
+
+@njit(cache=True, inline="always")
+def next_word_of(s0, s1, s2, s3):
+    """:func:`next_word` on the words (s0, s1, s2, s3): (the word, s0, s1, s2, s3 advanced)."""
+    result = _rotate_left(s0 + s3, 23) + s0
+    t = s1 << uint64(17)
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    return result, s0, s1, s2, _rotate_left(s3, 45)
+
+
+@njit(cache=True, inline="always")
+def uniform_of(s0, s1, s2, s3):
+    """:func:`uniform` on the words: (u, s0, s1, s2, s3 advanced)."""
+    word, s0, s1, s2, s3 = next_word_of(s0, s1, s2, s3)
+    return _unit(word), s0, s1, s2, s3
+
+
+@njit(cache=True, inline="always")
+def _rejected_of(s0, s1, s2, s3, i, x):
+    """:func:`_rejected` on the words: (|z|, s0, s1, s2, s3 advanced)."""
+    while True:
+        if i == 0:
+            while True:
+                u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
+                a = -math.log(1.0 - u) / _R
+                u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
+                if -2.0 * math.log(1.0 - u) > a * a:
+                    return _R + a, s0, s1, s2, s3
+        u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
+        if _F[i] + u * (_F[i + 1] - _F[i]) < math.exp(-0.5 * x * x):
+            return x, s0, s1, s2, s3
+        word, s0, s1, s2, s3 = next_word_of(s0, s1, s2, s3)
+        i = np.int64(word & uint64(255))
+        x = _unit(word) * _X[i]
+        if x < _X[i + 1]:
+            return x, s0, s1, s2, s3
+
+
+@njit(cache=True, inline="always")
+def standard_normal_of(s0, s1, s2, s3):
+    """:func:`standard_normal` on the words: (z, s0, s1, s2, s3 advanced)."""
+    word, s0, s1, s2, s3 = next_word_of(s0, s1, s2, s3)
+    sign = 1.0 - 2.0 * np.float64(np.int64((word >> uint64(8)) & uint64(1)))
+    i = np.int64(word & uint64(255))
+    x = _unit(word) * _X[i]
+    if x < _X[i + 1]:
+        return sign * x, s0, s1, s2, s3
+    z, s0, s1, s2, s3 = _rejected_of(s0, s1, s2, s3, i, x)
+    return sign * z, s0, s1, s2, s3

@@ -213,3 +213,45 @@ def test_stream_from_python_equals_new_stream_inside_numba():
 @njit
 def _stream_of(rng):
     return cr.new_stream(rng)
+
+
+@njit
+def _mixed_from_stream(stream, kinds):
+    """Draws of the kinds given (0 uniform, 1 normal, 2 word as a float) from ``stream`` in place."""
+    out = np.empty(kinds.shape[0])
+    for k in range(kinds.shape[0]):
+        if kinds[k] == 0:
+            out[k] = cr.uniform(stream)
+        elif kinds[k] == 1:
+            out[k] = cr.standard_normal(stream)
+        else:
+            out[k] = np.float64(cr.next_word(stream) >> np.uint64(11))
+    return out
+
+
+@njit
+def _mixed_from_words(stream, kinds):
+    """:func:`_mixed_from_stream` through the four words held in variables, stored back at the end."""
+    out = np.empty(kinds.shape[0])
+    s0, s1, s2, s3 = cr.load_words(stream)
+    for k in range(kinds.shape[0]):
+        if kinds[k] == 0:
+            out[k], s0, s1, s2, s3 = cr.uniform_of(s0, s1, s2, s3)
+        elif kinds[k] == 1:
+            out[k], s0, s1, s2, s3 = cr.standard_normal_of(s0, s1, s2, s3)
+        else:
+            word, s0, s1, s2, s3 = cr.next_word_of(s0, s1, s2, s3)
+            out[k] = np.float64(word >> np.uint64(11))
+    cr.store_words(stream, s0, s1, s2, s3)
+    return out
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**63 - 2), st.integers(0, 2**32 - 1))
+def test_draws_on_words_equal_draws_on_the_stream(seed, order_seed):
+    """The draws on the words held in variables are the stream's, bit for bit, in any mix of kinds (20000 draws:
+    the ziggurat's rejections and tail are met), and leave the stream in the same state."""
+    kinds = np.random.default_rng(order_seed).integers(0, 3, 20000)
+    a, b = cr.seeded_stream(seed), cr.seeded_stream(seed)
+    np.testing.assert_array_equal(_mixed_from_stream(a, kinds), _mixed_from_words(b, kinds))
+    np.testing.assert_array_equal(a, b)

@@ -20,7 +20,14 @@ from pomdpkit.problems.intersection import (
 from pomdpkit.problems.intersection.observation import EgoState, Observation
 from pomdpkit.problems.intersection.planning import kernels as K
 from pomdpkit.problems.intersection.planning import reference as ref
-from pomdpkit.problems.intersection.planning.state import COLLIDED, CROSSED, RUNNING, STEP_NOISE, TRANSITION_NOISE
+from pomdpkit.problems.intersection.planning.state import (
+    COLLIDED,
+    CROSSED,
+    RUNNING,
+    STATUS,
+    STEP_NOISE,
+    TRANSITION_NOISE,
+)
 from pomdpkit.problems.intersection.policies import kernels as PK
 from pomdpkit.problems.intersection.policies.baselines import nearest_action, time_to_collision
 
@@ -191,15 +198,31 @@ def test_the_compiled_leaves_are_their_rollouts_on_draw_noise_bit_for_bit():
     yielding = YieldingRolloutEstimator(PROBLEM).compiled_leaf
     model = ttc.data[0]
     rng = np.random.default_rng(5)
-    returns = set()
+    returns, full_length = set(), 0
     for trial in range(40):
         state = PROBLEM.initial_state().sample(rng).vector
         depth = int(rng.integers(1, 16))
-        noise = K.draw_noise(state, depth, seeded_stream(trial), model)
-        value = PK.ttc_leaf(state, depth, seeded_stream(trial), ttc.data)
+        drawn = seeded_stream(trial)
+        noise = K.draw_noise(state, depth, drawn, model)
+        leaf_stream = seeded_stream(trial)
+        value = PK.ttc_leaf(state, depth, leaf_stream, ttc.data)
         assert value == PK.ttc_rollout(state, depth, noise, model, ttc.data[1])
+        if _ttc_steps(state, noise, model, ttc.data[1]) == depth:  # no terminal before depth: every step drew
+            np.testing.assert_array_equal(leaf_stream, drawn)  # the leaf leaves the search's stream as it drew
+            full_length += 1
         steps = min(depth, int(yielding.data[2][0]))
         value = PK.yielding_leaf(state, depth, seeded_stream(trial), yielding.data)
         assert value == PK.yielding_rollout(state, steps, noise[:steps], model, yielding.data[1])
         returns.add(value)
     assert len(returns) > 10  # the scenes and depths differ: not a constant
+    assert full_length > 10  # the stream's state was checked
+
+
+def _ttc_steps(state, noise, model, policy) -> int:
+    """Steps the TTC rollout on ``noise`` takes before a terminal state or the end of the noise."""
+    here = state.copy()
+    for t in range(noise.shape[0]):
+        if here[STATUS] != RUNNING:
+            return t
+        here = K.transition(here, PK.ttc_action(here, model, policy), noise[t], model)[0]
+    return noise.shape[0]

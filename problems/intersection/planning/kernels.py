@@ -36,7 +36,14 @@ import numpy as np
 from numba import njit
 from scipy.special import ndtr
 
-from pomdpkit.compiled_random import standard_normal, uniform
+from pomdpkit.compiled_random import (
+    load_words,
+    standard_normal,
+    standard_normal_of,
+    store_words,
+    uniform,
+    uniform_of,
+)
 
 from ..reward import ACCELERATIONS
 from ..visibility import SIGHT_BUILDINGS, SIGHT_SIZE, car_seen
@@ -206,6 +213,24 @@ def _next_ego(state, action_index, model):
 
 
 @njit(cache=True, inline="always")
+def _next_ego_at(state, action_index, model, frame):
+    """:func:`_next_ego` reusing ``frame`` = (s, x, y, sin, cos), the path's frame at arc length s (``path_frame``),
+    when the ego's next arc length is that s (a waiting ego stays put: no search of the path); returns its values
+    and the frame at the next arc length."""
+    a = model[ACCELERATION_VALUES + action_index]
+    s, v = advance_ego(state[EGO_S], state[EGO_V], a, model[DT], model[MAX_SPEED])
+    frame_s, x, y, e_sin, e_cos = frame
+    if s != frame_s:
+        x, y, e_sin, e_cos = path_frame(model, s)
+    half = model[CAR_HALF_LENGTH]
+    return s, v, a, x - half * e_sin, y - half * e_cos, e_sin, e_cos, (s, x, y, e_sin, e_cos)
+
+
+NO_FRAME = (np.nan, 0.0, 0.0, 0.0, 0.0)
+"""A frame (s, x, y, sin, cos) no arc length matches (nan): :func:`transition_words_at` searches the path."""
+
+
+@njit(cache=True, inline="always")
 def _row(model, at, a0, a1, a2, b0, b1, b2):
     """Row ``at`` of an axis block: F[r] . (a0, a1, a2) + S[r] . (b0, b1, b2), S 36 entries after F."""
     return (model[at] * a0 + model[at + 1] * a1 + model[at + 2] * a2
@@ -291,9 +316,12 @@ def transition_into(state, action_index, noise, model, nxt):
 
 
 @njit(cache=True, inline="always")
-def _normal_if(stream, model, used):
-    """A standard normal from ``stream`` where the mode's S uses the column (``model[used]`` 1), else 0."""
-    return standard_normal(stream) if model[used] != 0.0 else 0.0
+def _normal_if(s0, s1, s2, s3, model, used):
+    """A standard normal from the stream's words where the mode's S uses the column (``model[used]`` 1), else 0:
+    (z, s0, s1, s2, s3)."""
+    if model[used] != 0.0:
+        return standard_normal_of(s0, s1, s2, s3)
+    return 0.0, s0, s1, s2, s3
 
 
 @njit(cache=True, inline="always")
@@ -308,22 +336,46 @@ def transition_drawn_as(state, action_index, stream, model, nxt, reactive):
     """:func:`transition_drawn`, or, ``reactive`` False (a literal), the same numbers for a model whose drivers
     ignore the ego (``reacts(model)`` False) compiled without the reaction: its code in the car step costs the
     rollouts ~1.2x even when off."""
+    s0, s1, s2, s3 = load_words(stream)
+    reward, s0, s1, s2, s3 = transition_words(state, action_index, s0, s1, s2, s3, model, nxt, reactive)
+    store_words(stream, s0, s1, s2, s3)
+    return reward
+
+
+@njit(cache=True, inline="always")
+def transition_words(state, action_index, s0, s1, s2, s3, model, nxt, reactive):
+    """:func:`transition_drawn_as` on the stream's four words held in variables (``compiled_random.load_words``):
+    (reward, s0, s1, s2, s3 advanced). A rollout keeps the words in registers over all its steps."""
+    reward, s0, s1, s2, s3, _ = transition_words_at(state, action_index, s0, s1, s2, s3, model, nxt, reactive,
+                                                    NO_FRAME)
+    return reward, s0, s1, s2, s3
+
+
+@njit(cache=True, inline="always")
+def transition_words_at(state, action_index, s0, s1, s2, s3, model, nxt, reactive, frame):
+    """:func:`transition_words` given ``frame``, the path's frame (s, x, y, sin, cos) at some arc length s
+    (:data:`NO_FRAME`: none), reused when the ego ends the step there: (reward, s0, s1, s2, s3, the frame at the
+    ego's new arc length)."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
-    s, v, a, ex, ey, e_sin, e_cos = _next_ego(state, action_index, model)
+    s, v, a, ex, ey, e_sin, e_cos, frame = _next_ego_at(state, action_index, model, frame)
     collided, reward = False, model[ACTION_COSTS + action_index]
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
-        mode = 0 if uniform(stream) < model[CV_PROBABILITY + int(state[base + MODE])] else 1
-        u = NOISE_COLUMNS + 6 * mode
-        x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, _normal_if(stream, model, u),
-                                         _normal_if(stream, model, u + 1), _normal_if(stream, model, u + 2),
-                                         _normal_if(stream, model, u + 3), _normal_if(stream, model, u + 4),
-                                         _normal_if(stream, model, u + 5))
+        u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
+        mode = 0 if u < model[CV_PROBABILITY + int(state[base + MODE])] else 1
+        c = NOISE_COLUMNS + 6 * mode
+        w0, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c)
+        w1, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 1)
+        w2, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 2)
+        w3, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 3)
+        w4, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 4)
+        w5, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 5)
+        x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, w0, w1, w2, w3, w4, w5)
         _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
         car_reward, hit = _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model,
                                          reactive)
         reward, collided = reward + car_reward, collided or hit
-    return _settle(state, nxt, s, v, a, collided, reward, model)
+    return _settle(state, nxt, s, v, a, collided, reward, model), s0, s1, s2, s3, frame
 
 
 @njit(cache=True, inline="always")

@@ -18,6 +18,8 @@ import math
 import numpy as np
 from numba import njit
 
+from pomdpkit.compiled_random import load_words, store_words
+
 from ..planning.kernels import (
     ACCELERATION_VALUES,
     ACTION_COSTS,
@@ -26,14 +28,16 @@ from ..planning.kernels import (
     DT,
     GOAL_REWARD,
     MAX_SPEED,
+    NO_FRAME,
     PATH_LENGTH,
     SENSOR_RANGE,
     advance_ego,
     path_frame,
     path_pose,
     reacts,
-    transition_drawn_as,
     transition_into,
+    transition_words,
+    transition_words_at,
 )
 from ..planning.state import CAR_FIELDS, EGO_S, EGO_V, HEADER, RUNNING, STATUS
 
@@ -90,19 +94,35 @@ def idm_acceleration(v, policy):
 @njit(cache=True, inline="always")
 def ttc_action(state, model, policy):
     """Action index of the memoryless TTC rule (``rollouts.TTCRolloutPolicy``)."""
-    moving = state[EGO_V] > 0.0 or state[EGO_S] > policy[STOP_LINE_S] + 1e-9
-    if moving or min_time_to_collision(state, model) > policy[TTC_THRESHOLD]:
-        return nearest_action(idm_acceleration(state[EGO_V], policy), model)
-    return nearest_action(0.0, model)
+    return ttc_action_at(state, model, policy, NO_FRAME)[0]
 
 
 @njit(cache=True, inline="always")
-def _step(state, t, action, noise, stream, drawn, reactive, model, nxt):
-    """One rollout step from ``state`` into ``nxt``, its noise ``noise[t]`` or, ``drawn``, from ``stream``; with
-    ``reactive`` False (a literal) the transition without the drivers' reaction (the model's block is off)."""
+def ttc_action_at(state, model, policy, frame):
+    """:func:`ttc_action` given ``frame``, the path's frame (s, x, y, sin, cos) at some arc length s, reused when s is
+    the ego's (``NO_FRAME``: none): (action index, the frame at the ego's arc length if the rule needed it, else
+    ``frame``)."""
+    moving = state[EGO_V] > 0.0 or state[EGO_S] > policy[STOP_LINE_S] + 1e-9
+    if moving:
+        return nearest_action(idm_acceleration(state[EGO_V], policy), model), frame
+    frame_s, x, y, sin_theta, cos_theta = frame
+    if state[EGO_S] != frame_s:
+        x, y, sin_theta, cos_theta = path_frame(model, state[EGO_S])
+    frame = (state[EGO_S], x, y, sin_theta, cos_theta)
+    if _conflicting_ttc_at(state, model, 2.0, x, sin_theta) > policy[TTC_THRESHOLD]:
+        return nearest_action(idm_acceleration(state[EGO_V], policy), model), frame
+    return nearest_action(0.0, model), frame
+
+
+@njit(cache=True, inline="always")
+def _step(state, t, action, noise, words, drawn, reactive, model, nxt):
+    """One rollout step from ``state`` into ``nxt``, its noise ``noise[t]`` or, ``drawn``, from the stream's four
+    ``words`` (``compiled_random.load_words``); with ``reactive`` False (a literal) the transition without the
+    drivers' reaction (the model's block is off). Returns (reward, words advanced)."""
+    s0, s1, s2, s3 = words
     if not drawn:
-        return transition_into(state, action, noise[t], model, nxt)
-    return transition_drawn_as(state, action, stream, model, nxt, reactive)
+        return transition_into(state, action, noise[t], model, nxt), s0, s1, s2, s3
+    return transition_words(state, action, s0, s1, s2, s3, model, nxt, reactive)
 
 
 # The rollouts step from ``here`` into ``there`` and copy it back, rather than swap the two names each step: a
@@ -119,13 +139,21 @@ def _ttc_return(state, depth, noise, stream, drawn, reactive, model, policy):
     """:func:`ttc_rollout` with each step's noise from ``noise`` or, ``drawn``, from ``stream`` as it is read."""
     total, weight = 0.0, 1.0
     here, there = state.copy(), np.empty_like(state)  # two buffers: no allocation per step
+    s0, s1, s2, s3 = load_words(stream)  # the stream in registers over the steps, stored back at the end
+    frame = NO_FRAME  # the path's frame at the ego's arc length, once searched: a waiting ego needs it each step
     for t in range(depth):
         if here[STATUS] != RUNNING:
             break
-        action = ttc_action(here, model, policy)
-        total += weight * _step(here, t, action, noise, stream, drawn, reactive, model, there)
+        action, frame = ttc_action_at(here, model, policy, frame)
+        if drawn:
+            reward, s0, s1, s2, s3, frame = transition_words_at(here, action, s0, s1, s2, s3, model, there,
+                                                                reactive, frame)
+        else:
+            reward = transition_into(here, action, noise[t], model, there)
+        total += weight * reward
         _copy(there, here)
         weight *= model[DISCOUNT]
+    store_words(stream, s0, s1, s2, s3)
     return total
 
 
@@ -158,8 +186,14 @@ def pack_yielding(threshold: float, stop_line_s: float, max_acceleration: float,
 def conflicting_time_to_collision(state, model, lanes):
     """:func:`min_time_to_collision` over the cars of the conflicting lanes only (``lanes`` 1: the near lane,
     y < 0; 2: both)."""
-    n = (state.shape[0] - HEADER) // CAR_FIELDS
     ego_x, _, sin_theta, _ = path_frame(model, state[EGO_S])
+    return _conflicting_ttc_at(state, model, lanes, ego_x, sin_theta)
+
+
+@njit(cache=True, inline="always")
+def _conflicting_ttc_at(state, model, lanes, ego_x, sin_theta):
+    """:func:`conflicting_time_to_collision` given the path's x and sin(heading) at the ego's arc length."""
+    n = (state.shape[0] - HEADER) // CAR_FIELDS
     ego_vx = state[EGO_V] * sin_theta
     all_lanes = lanes >= 2.0
     range_squared, half = model[SENSOR_RANGE] ** 2, model[CAR_HALF_LENGTH]
@@ -254,13 +288,16 @@ def _yielding_return(state, depth, noise, stream, drawn, reactive, model, policy
     """:func:`yielding_rollout` with each step's noise from ``noise`` or, ``drawn``, from ``stream``."""
     total, weight = 0.0, 1.0
     here, there = state.copy(), np.empty_like(state)
+    s0, s1, s2, s3 = load_words(stream)  # the stream in registers over the steps, stored back at the end
     for t in range(depth):
         if here[STATUS] != RUNNING:
             break
         action = yielding_action(here, model, policy)
-        total += weight * _step(here, t, action, noise, stream, drawn, reactive, model, there)
+        reward, s0, s1, s2, s3 = _step(here, t, action, noise, (s0, s1, s2, s3), drawn, reactive, model, there)
+        total += weight * reward
         _copy(there, here)
         weight *= model[DISCOUNT]
+    store_words(stream, s0, s1, s2, s3)
     if policy[Y_TAIL] > 0.0 and here[STATUS] == RUNNING:
         total += free_road_tail(here[EGO_S], here[EGO_V], weight, model, policy)
     return total
