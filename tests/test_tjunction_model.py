@@ -11,6 +11,7 @@ import pomdpkit
 from pomdpkit.problems.intersection import TJunction, TJunctionState
 from pomdpkit.problems.intersection.geometry import footprint, rectangles_overlap
 from pomdpkit.problems.intersection.observation import EgoState, Observation
+from pomdpkit.problems.intersection.planning import footprint_kernels as FK
 from pomdpkit.problems.intersection.planning import kernels as K
 from pomdpkit.problems.intersection.planning import reference as ref
 from pomdpkit.problems.intersection.planning.state import COLLIDED, CROSSED, RUNNING, STEP_NOISE
@@ -96,7 +97,7 @@ def test_ego_kinematics(s, v, a, expected):
 ])
 def test_hand_made_footprint_overlaps(b_centre, b_theta, overlap):
     assert rectangles_overlap((0.0, 0.0), 0.0, b_centre, b_theta, 2.5, 0.9) is overlap
-    assert K.rectangles_overlap(0.0, 0.0, 0.0, b_centre[0], b_centre[1], b_theta, 2.5, 0.9) is overlap
+    assert FK.rectangles_overlap(0.0, 0.0, 0.0, b_centre[0], b_centre[1], b_theta, 2.5, 0.9) is overlap
 
 
 def corners_overlap(a, b):
@@ -133,7 +134,7 @@ def test_overlap_kernel_matches_reference_and_is_symmetric():
         a, b = rng.uniform(-4, 4, 2), rng.uniform(-4, 4, 2)
         ta, tb = rng.uniform(-math.pi, math.pi, 2)
         expected = rectangles_overlap(a, ta, b, tb, 2.5, 0.9)
-        assert K.rectangles_overlap(a[0], a[1], ta, b[0], b[1], tb, 2.5, 0.9) is expected
+        assert FK.rectangles_overlap(a[0], a[1], ta, b[0], b[1], tb, 2.5, 0.9) is expected
         assert rectangles_overlap(b, tb, a, ta, 2.5, 0.9) is expected
 
 

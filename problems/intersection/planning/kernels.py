@@ -9,9 +9,9 @@ the rollout policies' kernels, which step this model, are ``policies/kernels.py`
 standard normals (layout in ``state.py``) drawn by the caller (a Generator handed to a numba function costs ~25 us
 per call), or, inside the compiled search, from the ``pomdpkit.compiled_random`` stream the search hands it, as a
 transition reads it (:func:`transition_drawn`, the numbers of :func:`draw_noise`). numba's disk cache keys each
-kernel on this file only: after editing ``pomdpkit/compiled_random.py``, ``visibility.py`` or ``reaction_kernel.py``
-(inlined here), delete this package's ``__pycache__/*.nbi`` and ``*.nbc``; after editing this file, delete those of
-``policies/`` too (they inline these).
+kernel on this file only: after editing ``pomdpkit/compiled_random.py``, ``visibility.py``, ``footprint_kernels.py``
+or ``reaction_kernel.py`` (inlined here), delete this package's ``__pycache__/*.nbi`` and ``*.nbc``; after editing
+this file, delete those of ``policies/`` too (they inline these).
 
 Each call's overhead grows with its number of array arguments, so a problem's constants travel as ONE float
 vector, the *model* (built by :func:`pack_model`):
@@ -47,6 +47,7 @@ from pomdpkit.compiled_random import (
 
 from ..reward import ACCELERATIONS
 from ..visibility import SIGHT_BUILDINGS, SIGHT_SIZE, car_seen
+from .footprint_kernels import hits_ego
 from .reaction_kernel import N_REACTION, R_ON, pack_reaction, react
 from .sampling import sample_state, sample_state_into, sample_states  # noqa: F401 (the belief's, re-exported)
 from .state import (
@@ -72,7 +73,6 @@ SIGMA_POSITION, SIGMA_SPEED, SENSOR_RANGE, COLLISION_REWARD, GOAL_REWARD, PATH_L
 ACTION_COSTS = 12  # four entries, in the order of ACCELERATIONS
 ACCELERATION_VALUES = 16  # four entries: ACCELERATIONS
 N_PARAMS = 20
-STOPPED_SPEED = 0.1  # m/s: below it a car's footprint lies along its lane (``_hits_ego``)
 THRESHOLDS = N_PARAMS
 CV_PROBABILITY = THRESHOLDS + 2
 DYNAMICS = CV_PROBABILITY + 2
@@ -166,35 +166,6 @@ def path_pose(model, s):
     return x, y, model[a + 3]
 
 
-@njit(cache=True, inline="always")
-def _reach(sin_t, cos_t, ax, ay, half_length, half_width):
-    """Half the extent along the unit axis (ax, ay) of a footprint with heading (sin_t, cos_t)."""
-    return half_length * abs(sin_t * ax + cos_t * ay) + half_width * abs(cos_t * ax - sin_t * ay)
-
-
-@njit(cache=True, inline="always")
-def footprints_overlap(ax, ay, a_sin, a_cos, bx, by, b_sin, b_cos, half_length, half_width):
-    """The separating axis test of ``reference.rectangles_overlap``, headings given as (sin, cos)."""
-    dx, dy = bx - ax, by - ay
-    # footprints whose circumscribed circles are apart cannot overlap: the common case, decided cheaply
-    if dx * dx + dy * dy > 4.0 * (half_length * half_length + half_width * half_width):
-        return False
-    for s_, c_ in ((a_sin, a_cos), (b_sin, b_cos)):
-        for axis_x, axis_y in ((s_, c_), (c_, -s_)):
-            reach = (_reach(a_sin, a_cos, axis_x, axis_y, half_length, half_width)
-                     + _reach(b_sin, b_cos, axis_x, axis_y, half_length, half_width))
-            if abs(dx * axis_x + dy * axis_y) > reach:
-                return False
-    return True
-
-
-@njit(cache=True)
-def rectangles_overlap(ax, ay, a_theta, bx, by, b_theta, half_length, half_width):
-    """:func:`footprints_overlap` with headings as angles (radians clockwise from north)."""
-    return footprints_overlap(ax, ay, math.sin(a_theta), math.cos(a_theta), bx, by, math.sin(b_theta),
-                              math.cos(b_theta), half_length, half_width)
-
-
 @njit(cache=True)
 def transition(state, action_index, noise, model):
     """Next state vector and reward (``reference.reference_transition``); ``noise`` (n, >= TRANSITION_NOISE)."""
@@ -249,19 +220,6 @@ def _next_car(state, base, mode, model, w0, w1, w2, w3, w4, w5):
 
 
 @njit(cache=True, inline="always")
-def _hits_ego(x, vx, y, vy, ex, ey, e_sin, e_cos, half_length, half_width):
-    """Whether a car at (x, y) with velocity (vx, vy) overlaps the ego's footprint centred at (ex, ey)."""
-    dx, dy = x - ex, y - ey
-    if dx * dx + dy * dy > 4.0 * (half_length * half_length + half_width * half_width):
-        return False  # farther apart than the circumscribed diameter: no heading needed
-    speed = math.sqrt(vx * vx + vy * vy)
-    # a (nearly) stopped car lies along its lane: its velocity's direction is noise, and turned it would reach
-    # across the junction
-    c_sin, c_cos = (vx / speed, vy / speed) if speed > STOPPED_SPEED else (1.0, 0.0)  # heading atan2(vx, vy)
-    return footprints_overlap(ex, ey, e_sin, e_cos, x, y, c_sin, c_cos, half_length, half_width)
-
-
-@njit(cache=True, inline="always")
 def _store_car(nxt, base, mode, x, vx, ax, y, vy, ay):
     nxt[base], nxt[base + 1], nxt[base + 2], nxt[base + 3], nxt[base + 4], nxt[base + 5] = x, vx, ax, y, vy, ay
     nxt[base + MODE] = mode
@@ -277,7 +235,7 @@ def _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, m
     if reactive and model[REACTION + R_ON] != 0.0:  # off, the step stays in registers (read back, ~2x slower)
         reward = react(state, nxt, base, s, v, ex, ey, e_sin, e_cos, model, REACTION)
         x, vx, y, vy = nxt[base], nxt[base + 1], nxt[base + 3], nxt[base + 4]
-    return reward, _hits_ego(x, vx, y, vy, ex, ey, e_sin, e_cos, model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH])
+    return reward, hits_ego(x, vx, y, vy, ex, ey, e_sin, e_cos, model[HIT_HALF_LENGTH], model[HIT_HALF_WIDTH])
 
 
 def reacts(model: np.ndarray) -> bool:
