@@ -70,16 +70,9 @@ def stream_from(rng: np.random.Generator) -> np.ndarray:
 @njit(cache=True, inline="always")
 def next_word(stream):
     """The next 64 random bits of ``stream`` (advanced in place)."""
-    s0, s1, s2, s3 = stream[0], stream[1], stream[2], stream[3]
-    result = _rotate_left(s0 + s3, 23) + s0
-    t = s1 << uint64(17)
-    s2 ^= s0
-    s3 ^= s1
-    s1 ^= s2
-    s0 ^= s3
-    s2 ^= t
-    stream[0], stream[1], stream[2], stream[3] = s0, s1, s2, _rotate_left(s3, 45)
-    return result
+    word, s0, s1, s2, s3 = next_word_of(stream[0], stream[1], stream[2], stream[3])
+    stream[0], stream[1], stream[2], stream[3] = s0, s1, s2, s3
+    return word
 
 
 @njit(cache=True, inline="always")
@@ -124,37 +117,11 @@ _X, _F, _R = _ziggurat_tables()
 
 
 @njit(cache=True, inline="always")
-def _rejected(stream, i, x):
-    """|z| when the first point (layer i, x) fell outside its layer's inner rectangle (~1.5 % of draws): the
-    wedge test, Marsaglia's exponential rejection for the tail beyond R, or new points until one is accepted."""
-    while True:
-        if i == 0:
-            while True:
-                a = -math.log(1.0 - uniform(stream)) / _R
-                if -2.0 * math.log(1.0 - uniform(stream)) > a * a:
-                    return _R + a
-        if _F[i] + uniform(stream) * (_F[i + 1] - _F[i]) < math.exp(-0.5 * x * x):
-            return x
-        word = next_word(stream)
-        i = np.int64(word & uint64(255))
-        x = _unit(word) * _X[i]
-        if x < _X[i + 1]:
-            return x
-
-
-@njit(cache=True, inline="always")
 def standard_normal(stream):
-    """A standard normal draw. One 64-bit word picks the layer (bits 0-7), the sign (bit 8) and the point (bits
-    11-63), accepted at once ~98.5 % of the time; the sign is independent of the magnitude's rejection steps, so
-    the first word's serves."""
-    word = next_word(stream)
-    # the sign as a factor, not a branch: a coin-flip branch is mispredicted half the time (3.6 vs 7.1 ns here)
-    sign = 1.0 - 2.0 * np.float64(np.int64((word >> uint64(8)) & uint64(1)))
-    i = np.int64(word & uint64(255))
-    x = _unit(word) * _X[i]
-    if x < _X[i + 1]:
-        return sign * x
-    return sign * _rejected(stream, i, x)
+    """A standard normal draw: :func:`standard_normal_of` on the stream's words, stored back."""
+    z, s0, s1, s2, s3 = standard_normal_of(stream[0], stream[1], stream[2], stream[3])
+    stream[0], stream[1], stream[2], stream[3] = s0, s1, s2, s3
+    return z
 
 
 # --- the same draws on a stream held in four local variables -------------------------------------------------------
@@ -199,7 +166,9 @@ def uniform_of(s0, s1, s2, s3):
 
 @njit(cache=True, inline="always")
 def _rejected_of(s0, s1, s2, s3, i, x):
-    """:func:`_rejected` on the words: (|z|, s0, s1, s2, s3 advanced)."""
+    """|z| when the first point (layer i, x) fell outside its layer's inner rectangle (~1.5 % of draws): the
+    wedge test, Marsaglia's exponential rejection for the tail beyond R, or new points until one is accepted;
+    (|z|, s0, s1, s2, s3 advanced)."""
     while True:
         if i == 0:
             while True:
@@ -220,8 +189,11 @@ def _rejected_of(s0, s1, s2, s3, i, x):
 
 @njit(cache=True, inline="always")
 def standard_normal_of(s0, s1, s2, s3):
-    """:func:`standard_normal` on the words: (z, s0, s1, s2, s3 advanced)."""
+    """A standard normal draw on the words: (z, s0, s1, s2, s3 advanced). One 64-bit word picks the layer (bits
+    0-7), the sign (bit 8) and the point (bits 11-63), accepted at once ~98.5 % of the time; the sign is
+    independent of the magnitude's rejection steps, so the first word's serves."""
     word, s0, s1, s2, s3 = next_word_of(s0, s1, s2, s3)
+    # the sign as a factor, not a branch: a coin-flip branch is mispredicted half the time (3.6 vs 7.1 ns here)
     sign = 1.0 - 2.0 * np.float64(np.int64((word >> uint64(8)) & uint64(1)))
     i = np.int64(word & uint64(255))
     x = _unit(word) * _X[i]

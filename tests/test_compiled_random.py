@@ -66,7 +66,9 @@ def _draws(rng, count, draw):
 
 @njit
 def _tail(stream):
-    return cr._rejected(stream, 0, cr._R)  # a first point in the base layer beyond R: the tail sampler
+    z, s0, s1, s2, s3 = cr._rejected_of(stream[0], stream[1], stream[2], stream[3], 0, cr._R)  # the tail sampler
+    cr.store_words(stream, s0, s1, s2, s3)
+    return z
 
 
 def _normals(rng, count):
