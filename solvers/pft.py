@@ -22,7 +22,7 @@ from pomdpkit import POMDP, Deterministic, Policy, Step
 from .dispatch import ChoosesBackend
 from .estimators import leaf_estimator
 from .params import SearchShape, WideningParams, _positive_number, _unit_interval, integer_at_least, tree_shape
-from .planner import finite_actions, state_sampler
+from .planner import ProblemUpdater, finite_actions, state_sampler
 from .pomcpow import require_observation_density
 from .search import TreeSearchPlanner
 
@@ -143,7 +143,7 @@ def _compiled_belief_parts(solver: PFTDPWSolver, problem: POMDP):
     return CompiledParts(beliefs, "estimate", leaf=leaf)
 
 
-class PFTDPWPlanner(Policy):
+class PFTDPWPlanner(ProblemUpdater, Policy):
     """Plans from a belief by searching the particle belief MDP from m particles drawn from it; ``info`` as the
     tree searches' (the exported tree's states are :class:`ParticleBelief`)."""
 
@@ -155,18 +155,6 @@ class PFTDPWPlanner(Policy):
         leaf = BeliefLeaf(leaf_estimator(solver.rollout, problem, finite_actions(problem)))
         self.search = TreeSearchPlanner(_InnerSolver(solver, leaf), self.belief_mdp)
         self.rng = self.search.rng
-        self._updater = None
-
-    @property
-    def updater(self) -> Any:
-        """The belief updater this planner expects (default: ``problem.default_updater()``)."""
-        if self._updater is None:
-            self._updater = self.problem.default_updater()
-        return self._updater
-
-    @updater.setter
-    def updater(self, updater: Any) -> None:
-        self._updater = updater
 
     def seed(self, rng: np.random.Generator) -> None:
         self.rng = self.search.rng = rng

@@ -86,7 +86,26 @@ def state_sampler(belief: Any, rng: np.random.Generator) -> Callable[[], Any]:
     return lambda: sample(rng)
 
 
-class OnlinePlanner(Policy):
+class ProblemUpdater:
+    """The ``updater`` of a planner of ``self.problem``: ``problem.default_updater()``, built when first read, until
+    one is set (POMDPs.jl's ``updater(policy)``: the default belief updater belongs to the planner)."""
+
+    problem: POMDP
+    _updater: Any = None
+
+    @property
+    def updater(self) -> Any:
+        """The belief updater this planner expects (default: ``problem.default_updater()``)."""
+        if self._updater is None:
+            self._updater = self.problem.default_updater()
+        return self._updater
+
+    @updater.setter
+    def updater(self, updater: Any) -> None:
+        self._updater = updater
+
+
+class OnlinePlanner(ProblemUpdater, Policy):
     """A policy that plans at every step from the current belief by simulating ``problem``."""
 
     backend = "python"  # what runs the simulations: the problem's own step ("python") or a compiled kernel
@@ -99,19 +118,7 @@ class OnlinePlanner(Policy):
         self.rng = solver.make_rng()
         self.actions = finite_actions(problem)
         self.estimate_leaf = leaf_estimator(solver.rollout, problem, self.actions)
-        self._updater = None
         self._kept_for: Any = None  # the belief observe() kept a subtree for; only that belief reuses it
-
-    @property
-    def updater(self) -> Any:
-        """The belief updater this planner expects (default: ``problem.default_updater()``)."""
-        if self._updater is None:
-            self._updater = self.problem.default_updater()
-        return self._updater
-
-    @updater.setter
-    def updater(self, updater: Any) -> None:
-        self._updater = updater
 
     def seed(self, rng: np.random.Generator) -> None:
         self.rng = rng
