@@ -10,8 +10,11 @@ episode's ``braking_time`` counts) and, stricter, until ``--tail`` seconds after
 crossed still imposes on the drivers behind it, which the metric no longer sees; the ego keeps accelerating).
 
 Prints one JSON line per episode ({"episode", "seed", "first_gap", "first_gap_tail", "gaps", "gaps_tail",
-"departures"}: the first t0 that takes a gap, or null, and how many of the grid's departures do) and a summary
-line: the share of episodes with a gap and the median first t0, for both criteria.
+"departures", "collisions", "least_braking"}: the first t0 that takes a gap, or null, how many of the grid's
+departures do, how many collide, and the least braking time (s, as the metric counts it) of a departure that
+crosses) and a summary line: the share of episodes with a gap and the median first t0, for both criteria, and the
+least braking time averaged over the episodes (over all, and over the 90 % with the least): what a policy that
+departs so would impose at best, crossing in every episode or in 90 % of them.
 Run: ``nice -n 10 python benchmarks/dense_gaps.py --episodes 50 --step 1`` (one SUMO run per departure).
 """
 
@@ -87,7 +90,8 @@ def scan(env, seed: int, departures: np.ndarray, tail: float, threshold: float) 
     return {"seed": seed, "first_gap": _first(departures, clean), "first_gap_tail": _first(departures, clean_tail),
             "gaps": int(sum(clean)),
             "gaps_tail": int(sum(clean_tail)), "departures": len(runs),
-            "collisions": int(sum(r["collision"] for r in runs))}
+            "collisions": int(sum(r["collision"] for r in runs)),
+            "least_braking": min((r["braking_steps"] * DT for r in runs if r["crossed"]), default=None)}
 
 
 def _first(departures: np.ndarray, ok: list[bool]) -> float | None:
@@ -118,6 +122,11 @@ def main() -> None:
         firsts = [r[key] for r in results if r[key] is not None]
         summary[f"share_{key}"] = len(firsts) / len(results)
         summary[f"median_{key}"] = float(np.median(firsts)) if firsts else None
+    least = sorted(r["least_braking"] for r in results if r["least_braking"] is not None)
+    summary["crossable"] = len(least)
+    summary["mean_least_braking"] = float(np.mean(least)) if least else None
+    ninety = int(np.ceil(0.9 * len(results)))
+    summary["mean_least_braking_best_90"] = float(np.mean(least[:ninety])) if len(least) >= ninety else None
     summary["open_share"] = sum(r["gaps"] for r in results) / sum(r["departures"] for r in results)
     summary["open_share_tail"] = sum(r["gaps_tail"] for r in results) / sum(r["departures"] for r in results)
     print(json.dumps(summary))

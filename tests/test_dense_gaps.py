@@ -32,6 +32,7 @@ def test_an_empty_road_is_a_gap_at_once_and_dense_traffic_is_not():
     free = pomdpkit.make_env("tjunction-sumo", turn="right", density=0.0)
     result = dense_gaps.scan(free, 3, np.array([0.0, 2.0]), tail=5.0, threshold=0.5)
     assert result["first_gap"] == result["first_gap_tail"] == 0.0 and result["gaps_tail"] == 2
+    assert result["least_braking"] == 0.0 and result["collisions"] == 0
     gone = dense_gaps.departure(free, 3, 0.0, tail=0.0, threshold=0.5)
     assert gone["crossed"] and not gone["collision"] and gone["braking_steps"] == 0
     dense = pomdpkit.make_env("tjunction-sumo", turn="right", density=0.9)
@@ -41,3 +42,5 @@ def test_an_empty_road_is_a_gap_at_once_and_dense_traffic_is_not():
     assert now["crossed"] and now["braking_steps"] == 20 and now["tail_steps"] == 3
     late = dense_gaps.departure(dense, seed, 60.0, tail=5.0, threshold=0.5)
     assert not late["crossed"] and late["braking_steps"] == 0 and late["time"] == pytest.approx(60.0)
+    both = dense_gaps.scan(dense, seed, np.array([0.0, 60.0]), tail=5.0, threshold=0.5)
+    assert both["first_gap"] is None and both["gaps"] == 0 and both["least_braking"] == 5.0  # only t0 = 0 crosses
