@@ -31,18 +31,20 @@ from pomdpkit.experiment.runner import plan_tasks
 from pomdpkit.problems.intersection.experiments.definitions import EXPERIMENTS
 from pomdpkit.problems.intersection.reward import ACCELERATIONS
 from pomdpkit.problems.intersection.sumo.env import DT, EGO_ID
+from pomdpkit.simulate import episode_rngs
 
 GO = max(ACCELERATIONS)
 """m/s^2: the ego's acceleration once it leaves the stop line."""
 
 
 def episode_seeds(turn: str, density: float, episodes: int, base_seed: int = 0) -> list[int]:
-    """The seeds of episodes 0..episodes-1 of the ``density`` experiment's cell (turn, density)."""
+    """The SUMO world's seeds (``env.reset(seed)``) of episodes 0..episodes-1 of the ``density`` experiment's cell
+    (turn, density): ``simulate`` derives them from the episodes' seeds, as it does the policy's."""
     experiment = EXPERIMENTS["density"]
     cells = [c for c in experiment.cells if c["turn"] == turn and c["density"] == density][:1]
     if not cells:
         raise ValueError(f"the density experiment has no cell with turn {turn} and density {density}")
-    return [t.seed for t in plan_tasks(cells, episodes, base_seed, experiment.seed_by)]
+    return [episode_rngs(t.seed)[0] for t in plan_tasks(cells, episodes, base_seed, experiment.seed_by)]
 
 
 def departure(env, seed: int, t0: float, tail: float, threshold: float) -> dict:
@@ -105,19 +107,21 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0, help="the experiment's base seed")
     parser.add_argument("--step", type=float, default=1.0, help="s between departure times")
+    parser.add_argument("--first", type=float, default=0.0, help="s, the first departure time")
     parser.add_argument("--latest", type=float, default=50.0,
                         help="s, the last departure time (it must leave time to cross before the 60 s time limit)")
     parser.add_argument("--tail", type=float, default=5.0, help="s watched after the crossing")
     args = parser.parse_args()
     env = pomdpkit.make_env("tjunction-sumo", turn=args.turn, density=args.density)
     threshold = env.config.braking_threshold
-    departures = np.arange(0.0, args.latest + 1e-9, args.step)
+    departures = np.arange(args.first, args.latest + 1e-9, args.step)
     start, results = time.process_time(), []
     for episode, seed in enumerate(episode_seeds(args.turn, args.density, args.episodes, args.seed)):
-        results.append({"episode": episode, **scan(env, seed, departures, args.tail, threshold)})
+        results.append({"episode": episode, **scan(env, seed, departures, args.tail, threshold)})  # "seed": the world's
         print(json.dumps(results[-1]), flush=True)
-    summary = {"turn": args.turn, "density": args.density, "episodes": len(results), "step": args.step,
-               "latest": args.latest, "tail": args.tail, "cpu_s": round(time.process_time() - start, 1)}
+    summary = {"turn": args.turn, "density": args.density, "episodes": len(results), "first": args.first,
+               "step": args.step, "latest": args.latest, "tail": args.tail,
+               "cpu_s": round(time.process_time() - start, 1)}
     for key in ("first_gap", "first_gap_tail"):
         firsts = [r[key] for r in results if r[key] is not None]
         summary[f"share_{key}"] = len(firsts) / len(results)

@@ -4,13 +4,13 @@ traffic."""
 import importlib.util
 import pathlib
 
-import attrs
 import numpy as np
 import pytest
 
 import pomdpkit
-from pomdpkit.experiment.executors import SerialExecutor
-from pomdpkit.problems.intersection.experiments.definitions import EXPERIMENTS, run_experiment, select_cells
+from pomdpkit.experiment.runner import plan_tasks
+from pomdpkit.problems.intersection.experiments.definitions import EXPERIMENTS, make_env, make_problem, select_cells
+from pomdpkit.problems.intersection.experiments.rows import make_policy
 
 pytest.importorskip("libsumo")
 pytestmark = pytest.mark.sumo
@@ -21,11 +21,18 @@ dense_gaps = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(dense_gaps)
 
 
-def test_the_scan_meets_the_traffic_of_the_density_experiment(tmp_path):
-    cell = select_cells(EXPERIMENTS["density"], {"policy": "ttc", "turn": "right", "density": 0.9})
-    records = run_experiment(attrs.evolve(cell, cells=cell.cells), 2, tmp_path, SerialExecutor(), progress=False)
-    by_episode = {r["episode"]: r["seed"] for r in records}
-    assert dense_gaps.episode_seeds("right", 0.9, 2) == [by_episode[0], by_episode[1]]
+def test_the_scan_meets_the_traffic_of_the_density_experiment():
+    """The scan's world seeds give the episodes that ``simulate`` (the experiments' runner) gives from the
+    experiment's episode seeds: the same cars, positions and noise, step by step."""
+    cell = select_cells(EXPERIMENTS["density"], {"policy": "ttc", "turn": "right", "density": 0.9}).cells[0]
+    task = plan_tasks([cell], 2, 0, EXPERIMENTS["density"].seed_by)[1]
+    env = make_env(cell, {})
+    policy = make_policy(cell, make_problem(cell, {}), {}, task.seed)
+    history = pomdpkit.simulate(env, policy, max_steps=8, seed=task.seed, keep_beliefs=False)
+    env.reset(dense_gaps.episode_seeds("right", 0.9, 2)[1])
+    for action, seen in zip(history.actions, history.observations, strict=True):
+        again = env.step(action)[0]
+        assert again.ids == seen.ids and np.array_equal(again.cars, seen.cars)
 
 
 def test_an_empty_road_is_a_gap_at_once_and_dense_traffic_is_not():
@@ -39,7 +46,7 @@ def test_an_empty_road_is_a_gap_at_once_and_dense_traffic_is_not():
     seed = dense_gaps.episode_seeds("right", 0.9, 1)[0]
     now = dense_gaps.departure(dense, seed, 0.0, tail=5.0, threshold=0.5)
     # Episode 0 of density 0.9: going at once makes a driver brake for 20 steps before the ego has crossed.
-    assert now["crossed"] and now["braking_steps"] == 20 and now["tail_steps"] == 3
+    assert now["crossed"] and now["braking_steps"] == 20 and now["tail_steps"] == 17
     late = dense_gaps.departure(dense, seed, 60.0, tail=5.0, threshold=0.5)
     assert not late["crossed"] and late["braking_steps"] == 0 and late["time"] == pytest.approx(60.0)
     both = dense_gaps.scan(dense, seed, np.array([0.0, 60.0]), tail=5.0, threshold=0.5)
