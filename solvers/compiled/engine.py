@@ -34,20 +34,23 @@ import numpy as np
 from pomdpkit.compiled_random import integers, uniform
 
 # config: the float64 vector of the search's settings
-DEPTH, GAMMA, K_O, ALPHA_O, INIT_N, INIT_Q, LEAF_KIND, LEAF_VALUE, EXPAND, N_ACTIONS, WEIGHTED, SPREAD = range(12)
-CONFIG_SIZE = 12
+(DEPTH, GAMMA, K_O, ALPHA_O, INIT_N, INIT_Q, LEAF_KIND, LEAF_VALUE, EXPAND, N_ACTIONS, WEIGHTED, SPREAD,
+ PARTICLES) = range(13)
+CONFIG_SIZE = 13
 LEAF_CONSTANT, LEAF_RANDOM, LEAF_ESTIMATE = 0, 1, 2
 
 
 def config(depth: int, gamma: float, n_actions: int, k_o: float = math.inf, alpha_o: float = 1.0, init_n: int = 0,
            init_q: float = 0.0, leaf_kind: int = LEAF_RANDOM, leaf_value: float = 0.0, expand: bool = True,
-           weighted: bool = False, spread: bool = True):
+           weighted: bool = False, spread: bool = True, particles: bool = True):
     """The settings vector ``search`` reads; ``spread``: keep each history's least and greatest simulated return
-    (``h_low``, ``h_high``: what a criterion with ``reads_spread`` reads; False leaves them at their start)."""
+    (``h_low``, ``h_high``: what a criterion with ``reads_spread`` reads; False leaves them at their start);
+    ``particles``: keep each simulated state in the node it reached (forced on with widening or weighting, which
+    read them; False leaves every node but the root without particles)."""
     values = np.zeros(CONFIG_SIZE)
-    values[[DEPTH, GAMMA, K_O, ALPHA_O, INIT_N, INIT_Q, LEAF_KIND, LEAF_VALUE, EXPAND, N_ACTIONS, WEIGHTED, SPREAD]] = (
-        depth, gamma, k_o, alpha_o, init_n, init_q, leaf_kind, leaf_value, float(expand), n_actions, float(weighted),
-        float(spread))
+    values[[DEPTH, GAMMA, K_O, ALPHA_O, INIT_N, INIT_Q, LEAF_KIND, LEAF_VALUE, EXPAND, N_ACTIONS, WEIGHTED, SPREAD,
+            PARTICLES]] = (depth, gamma, k_o, alpha_o, init_n, init_q, leaf_kind, leaf_value, float(expand),
+                           n_actions, float(weighted), float(spread), float(particles))
     return values
 
 
@@ -175,6 +178,10 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
     # weight only by a weighted draw, an action's arrivals only by a widening revisit: POMCP writes none of them
     # (each is one more cache line a tree step)
     keep_rewards = widening or weighted
+    # the states a node holds are read by a widening revisit, a weighted draw, and outside the search by root
+    # states drawn from the kept particles or a tree shown in info: without those, storing them is three more
+    # cache lines a tree step
+    keep_particles = expand and (widening or weighted or config[PARTICLES] != 0.0)
     init_n, init_q = int(config[INIT_N]), config[INIT_Q]
     leaf_kind, leaf_value = int(config[LEAF_KIND]), config[LEAF_VALUE]
     path_h = np.empty(depth, np.int64)
@@ -214,7 +221,7 @@ def search(step, rollout_step, is_terminal, observe, log_likelihood, model_data,
                                          h_key, h_sibling, h_head, h_count, h_low, h_high, h_weight, a_visits,
                                          a_value, a_first_child, a_children, a_arrivals, used)
                 redrawn = False
-                if expand:  # keep the particle in its node
+                if keep_particles:  # keep the particle in its node
                     used[1] += 1
                     for j in range(size):
                         p_state[p, j] = there[j]

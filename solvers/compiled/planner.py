@@ -50,7 +50,8 @@ class CompiledPlanner(OnlinePlanner):
             solver.depth, float(problem.discount), len(self.model.actions), k_o=float(shape.k_observation),
             alpha_o=float(shape.alpha_observation), init_n=shape.init_n, init_q=float(shape.init_q),
             leaf_kind=_LEAF_KINDS[parts.kind], leaf_value=parts.value, expand=shape.expand, weighted=shape.weighted,
-            spread=getattr(shape.criterion, "reads_spread", True))
+            spread=getattr(shape.criterion, "reads_spread", True),
+            particles=shape.root_states == "particles" or shape.tree_in_info)
         if shape.weighted:
             self._observe, self._log_likelihood = self.model.observe, self.model.observation_log_likelihood
         else:

@@ -10,6 +10,9 @@ none), ``a_children`` (how many) and ``a_arrivals`` (the sum of its children's a
 ``used`` counts history nodes and particles in use; the arrays grow when a simulation might not fit.
 Weighted observation nodes (POMCPOW) also use ``h_observation`` (the node's observation vector), ``h_weight`` (the
 sum of its particles' weights) and ``p_weight``.
+Layout: ``h_visits``, ``h_arrivals``, ``h_key``, ``h_sibling`` are the columns of one (histories, 4) block and
+``a_visits``, ``a_value``, ``a_first_child``, ``a_children`` of one (actions, 4) block (strided views; a node's
+fields a tree step reads share a cache line), the other arrays are contiguous.
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ _HISTORY = ("h_visits", "h_arrivals", "h_depth", "h_key", "h_sibling", "h_head",
 _ACTION = ("a_visits", "a_value", "a_first_child", "a_children", "a_arrivals")
 _PARTICLE = ("p_state", "p_reward", "p_next", "p_weight")
 _FLOAT = ("h_low", "h_high", "h_weight")
+_HISTORY_RECORD = ("h_visits", "h_arrivals", "h_key", "h_sibling")
+_ACTION_RECORD = ("a_visits", "a_value", "a_first_child", "a_children")  # a_value: float64 bits in its column
 
 
 class VectorTree:
@@ -58,15 +63,23 @@ class VectorTree:
                 and self.capacity[0] >= histories and self.capacity[1] >= particles)
 
     def _allocate(self, histories: int, particles: int) -> None:
+        # The fields a tree step reads together sit side by side in memory (an array of records, one 64-bit word
+        # a field): each named array is a strided view of one column of a block. A step at an action node reads
+        # N and Q of every action and the first child of the chosen one, at a history node its key, sibling,
+        # arrivals and visits; the rarely read fields stay in arrays of their own.
+        nodes = np.zeros((histories, len(_HISTORY_RECORD)), np.int64)
+        for column, name in enumerate(_HISTORY_RECORD):
+            setattr(self, name, nodes[:, column])
         for name in _HISTORY[:-1]:
-            setattr(self, name, np.zeros(histories, float if name in _FLOAT else np.int64))
+            if name not in _HISTORY_RECORD:
+                setattr(self, name, np.zeros(histories, float if name in _FLOAT else np.int64))
         self.h_observation = np.zeros((histories, self.observation_size))
-        actions = histories * self.n_actions
-        self.a_visits = np.zeros(actions, np.int64)
-        self.a_value = np.zeros(actions)
-        self.a_first_child = np.full(actions, -1, np.int64)
-        self.a_children = np.zeros(actions, np.int64)
-        self.a_arrivals = np.zeros(actions, np.int64)
+        actions = np.zeros((histories * self.n_actions, len(_ACTION_RECORD)), np.int64)
+        for column, name in enumerate(_ACTION_RECORD):
+            setattr(self, name, actions[:, column])
+        self.a_value = actions.view(np.float64)[:, _ACTION_RECORD.index("a_value")]  # 0 bits are 0.0
+        self.a_first_child[:] = -1
+        self.a_arrivals = np.zeros(histories * self.n_actions, np.int64)
         self.p_state = np.zeros((particles, self.state_size))
         self.p_reward = np.zeros(particles)
         self.p_next = np.zeros(particles, np.int64)
