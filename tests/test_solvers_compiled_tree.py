@@ -39,3 +39,19 @@ def test_pomcp_keeps_no_particles_unless_read_and_searches_the_same(problem):
         infos[shown].append(history.discounted_return)
         assert (int(planner._tree.used[1]) > 0) == shown
     assert infos[False] == infos[True]
+
+
+def test_table_root_draws_are_numpys_searchsorted():
+    """The compiled inverse CDF picks what np.searchsorted(side="right") picks, boundaries included."""
+    from pomdpkit.solvers.compiled.tabular import _inverse_cdf
+
+    rng = np.random.default_rng(0)
+    for size in (1, 2, 3, 17, 1000):
+        cumulative = np.cumsum(rng.random(size))
+        cumulative /= cumulative[-1]
+        cumulative[-1] = np.inf
+        values = rng.random(size)
+        u = np.concatenate([rng.random(500), cumulative[:-1], [0.0]])  # exact boundaries go to the next entry
+        out = np.empty((len(u), 1))
+        _inverse_cdf(cumulative, values, u, out)
+        assert (out[:, 0] == values[np.searchsorted(cumulative, u, side="right")]).all()

@@ -33,6 +33,21 @@ def _draw(start, cumulative, row, u):
 
 
 @numba.njit(cache=True)
+def _inverse_cdf(cumulative, values, u, out):
+    """``out[i, 0] = values[k]`` for the first k with ``cumulative[k] > u[i]`` (``np.searchsorted(cumulative, u,
+    side="right")``, by bisection): the root draws in one compiled call, not three numpy ones."""
+    for i in range(u.shape[0]):
+        low, high = 0, cumulative.shape[0] - 1
+        while low < high:
+            middle = (low + high) // 2
+            if cumulative[middle] > u[i]:
+                high = middle
+            else:
+                low = middle + 1
+        out[i, 0] = values[low]
+
+
+@numba.njit(cache=True)
 def tabular_step(state, action, stream, data, out):
     """``CompiledModel.step`` of the tables; ``data`` = (t_start, t_next, t_cumulative, t_reward, o_start,
     o_value, o_cumulative, terminal, [states, actions])."""
@@ -85,7 +100,9 @@ class TableRootSampler:
             weights = np.full(len(indices), 1.0 / len(indices))
         cumulative = np.cumsum(weights)
         cumulative[-1] = np.inf  # rounding must never send a draw past the last value
-        return indices[np.searchsorted(cumulative, rng.random(count), side="right")].reshape(count, 1)
+        roots = np.empty((count, 1))
+        _inverse_cdf(cumulative, indices, rng.random(count), roots)
+        return roots
 
 
 @attrs.frozen
