@@ -56,6 +56,8 @@ def test_the_python_blocks_of_a_page_run(page, tmp_path):
         pytest.skip(f"{page.name} has no python block")
     script = tmp_path / f"docs_page_{page.stem.replace('-', '_')}.py"  # not the name of a module it imports
     script.write_text("\n".join(f"# --- block {i + 1} of {page.name}\n{b}" for i, b in enumerate(blocks)))
-    out = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600,
+    # 1800 s: on a fresh clone the T-junction page compiles the planner's numba kernels cold (over 10 min on a
+    # loaded 2-core machine); the page itself runs in seconds
+    out = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=1800,
                          env={**os.environ, "MPLBACKEND": "Agg"})
     assert out.returncode == 0, f"a python block of docs/{page.relative_to(DOCS)} fails:\n{out.stdout}\n{out.stderr}"
