@@ -73,35 +73,6 @@ def test_path_pose_kernel_matches_the_geometry():
             assert K.path_pose(p._model_vector, s) == pytest.approx((float(x), float(y), float(theta)), abs=1e-12)
 
 
-def test_path_segment_grid_finds_the_last_vertex_at_or_before_s():
-    """The segment grid's lookup is a search's answer: the last vertex with s_i <= s (its fraction along the
-    segment too), at and beside every vertex and between them."""
-    rng = np.random.default_rng(3)
-    for p in PROBLEMS.values():
-        model, vertices = p._model_vector, np.asarray(p.path.s, dtype=float)
-        inner = vertices[1:-1]
-        for s in np.concatenate([inner, np.nextafter(inner, -np.inf), np.nextafter(inner, np.inf),
-                                 rng.uniform(vertices[0], vertices[-1], 2000)]):
-            if not vertices[0] < s < vertices[-1]:
-                continue
-            i = int(np.searchsorted(vertices, s, side="right")) - 1
-            a, f = K.path_segment(model, K.PATH_GRID, K.PATH, s)
-            assert a == K.PATH + 6 * i
-            assert f == (s - vertices[i]) / (vertices[i + 1] - vertices[i])
-
-
-def test_cv_step_is_kinematic_only_with_the_zeros_it_skips():
-    F, S, _ = PROBLEMS["left"].motion_arrays
-    assert K.cv_is_kinematic(F[0], S[0]) and PROBLEMS["left"]._model_vector[K.CV_KINEMATIC] == 1.0
-    assert not K.cv_is_kinematic(F[1], S[1])  # CA: the acceleration rows are not zero
-    coupled = F[0].copy()
-    coupled[1, 2] = 0.25  # a CV whose velocity reads the acceleration: the full step
-    assert not K.cv_is_kinematic(coupled, S[0])
-    unused = S[0].copy()
-    unused[:, 1] = 0.0  # no normal in column 1: the full step draws one fewer
-    assert not K.cv_is_kinematic(F[0], unused)
-
-
 @pytest.mark.parametrize("s, v, a, expected", [
     (10.0, 0.0, 2.0, (10.0625, 0.5)),  # s + v dt + a dt^2 / 2
     (10.0, 4.0, -4.0, (10.875, 3.0)),

@@ -22,11 +22,10 @@ vector, the *model* (built by :func:`pack_model`):
 - ``[DYNAMICS, +144)``: (2, 2, 6, 6): per mode (CV, CA) the transition matrix F and the noise factor S (S S^T = Q),
   both block-diagonal per axis (checked): the transition sums the 36 terms of the two 3 x 3 blocks;
 - ``[NOISE_COLUMNS, +12)``: (2, 6): per mode, 1 where a column of S is not zero (its normal is drawn), else 0;
-- ``[PATH_GRID, +GRID_SIZE)``: the path's segment grid (``path_kernels.py``);
 - ``[SIGHT, +SIGHT_SIZE)``: what the ego sees past the buildings (``visibility.sight_block``);
 - ``[REACTION, +N_REACTION)``: the drivers' reaction to the ego and its braking cost (``reaction_kernel.py``);
 - ``[PATH, end)``: (k, 6): the ego path's vertices, rows [s, x, y, heading of the segment starting there, its sin,
-  its cos] (``path_kernels.py``).
+  its cos] (sin and cos by ``math``, as numba computes them: a lookup saves ~45 ns per step of a rollout).
 """
 
 from __future__ import annotations
@@ -49,7 +48,6 @@ from pomdpkit.compiled_random import (
 from ..reward import ACCELERATIONS
 from ..visibility import SIGHT_BUILDINGS, SIGHT_SIZE, car_seen
 from .footprint_kernels import hits_ego
-from .path_kernels import GRID_SIZE, pack_path, path_point, path_segment
 from .reaction_kernel import N_REACTION, R_ON, pack_reaction, react
 from .sampling import sample_state, sample_state_into, sample_states  # noqa: F401 (the belief's, re-exported)
 from .state import (
@@ -74,14 +72,12 @@ DT, MAX_SPEED, CAR_HALF_LENGTH, HIT_HALF_LENGTH, HIT_HALF_WIDTH = 0, 1, 2, 3, 4
 SIGMA_POSITION, SIGMA_SPEED, SENSOR_RANGE, COLLISION_REWARD, GOAL_REWARD, PATH_LENGTH, DISCOUNT = 5, 6, 7, 8, 9, 10, 11
 ACTION_COSTS = 12  # four entries, in the order of ACCELERATIONS
 ACCELERATION_VALUES = 16  # four entries: ACCELERATIONS
-CV_KINEMATIC = 20  # 1 when the CV mode's F and S have the zeros of a constant velocity (:func:`cv_is_kinematic`)
-N_PARAMS = 21
+N_PARAMS = 20
 THRESHOLDS = N_PARAMS
 CV_PROBABILITY = THRESHOLDS + 2
 DYNAMICS = CV_PROBABILITY + 2
 NOISE_COLUMNS = DYNAMICS + 2 * 2 * 6 * 6
-PATH_GRID = NOISE_COLUMNS + 2 * 6
-SIGHT = PATH_GRID + GRID_SIZE
+SIGHT = NOISE_COLUMNS + 2 * 6
 REACTION = SIGHT + SIGHT_SIZE
 PATH = REACTION + N_REACTION
 
@@ -106,26 +102,12 @@ def pack_model(problem) -> np.ndarray:
             raise ValueError(f"the compiled kernels need the motion model's {name} block-diagonal per axis (x and y "
                              "independent, as MotionModel builds them); got coupled axes")
     dynamics = np.stack([F, S], axis=1)
+    headings = np.append(path.headings, path.headings[-1])
+    table = np.column_stack([path.s, path.points, headings, [math.sin(h) for h in headings],
+                             [math.cos(h) for h in headings]])
     used = np.any(S != 0.0, axis=1).astype(float)  # (2, 6): the columns of each mode's S that are not zero
-    p[CV_KINEMATIC] = cv_is_kinematic(F[0], S[0])
-    grid, table = pack_path(path)
-    return np.concatenate([p, thresholds, ndtr(thresholds), dynamics.reshape(-1), used.reshape(-1), grid,
-                           problem.sight, pack_reaction(problem), table])
-
-
-# Per axis block of the CV mode: the entries of F and S a constant velocity leaves at zero (the velocity row keeps
-# F[1, 1], S[1, 1] and S[1, 2]; the acceleration row is zero), which :func:`_next_cv_car` skips.
-_CV_ZERO_F = ((0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (2, 2))
-_CV_ZERO_S = ((0, 0), (1, 0), (2, 0), (2, 1), (2, 2))
-
-
-def cv_is_kinematic(F: np.ndarray, S: np.ndarray) -> bool:
-    """Whether the CV mode's transition F (6, 6) and noise factor S (6, 6) are zero wherever the CV step of
-    :func:`_next_cv_car` leaves terms out, in both axis blocks, and it draws the normals of S's columns 1, 2, 4
-    and 5 only (``MotionModel``'s CV does)."""
-    return all(F[3 * b + r, 3 * b + c] == 0.0 for b in (0, 1) for r, c in _CV_ZERO_F) and \
-        all(S[3 * b + r, 3 * b + c] == 0.0 for b in (0, 1) for r, c in _CV_ZERO_S) and \
-        [bool(np.any(S[:, c] != 0.0)) for c in range(6)] == [False, True, True, False, True, True]
+    return np.concatenate([p, thresholds, ndtr(thresholds), dynamics.reshape(-1), used.reshape(-1), problem.sight,
+                           pack_reaction(problem), table.reshape(-1)])
 
 
 @njit(cache=True, inline="always")
@@ -139,18 +121,48 @@ def advance_ego(s, v, a, dt, max_speed):
 
 
 @njit(cache=True, inline="always")
+def _path_segment(model, s):
+    """(row, fraction): the offset in ``model`` of the path vertex starting the segment holding arc length ``s``,
+    and how far along it s lies (0 before the path, 1 beyond); read in place (a reshaped view costs ~70 ns)."""
+    k = (model.shape[0] - PATH) // 6
+    if s <= model[PATH]:
+        return PATH, 0.0
+    last = PATH + 6 * (k - 1)
+    if s >= model[last]:
+        return last - 6, 1.0  # the end of the last segment
+    lo, hi = 0, k - 1  # invariant: s(lo) <= s < s(hi)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if model[PATH + 6 * mid] <= s:
+            lo = mid
+        else:
+            hi = mid
+    a = PATH + 6 * lo
+    return a, (s - model[a]) / (model[a + 6] - model[a])
+
+
+@njit(cache=True, inline="always")
+def _path_point(model, a, f):
+    """(x, y) a fraction ``f`` along the segment starting at row offset ``a``; at f = 1 (beyond the end, or a
+    hair before a vertex by rounding) the vertex itself, as the geometry returns it."""
+    if f == 1.0:
+        return model[a + 7], model[a + 8]
+    return model[a + 1] + f * (model[a + 7] - model[a + 1]), model[a + 2] + f * (model[a + 8] - model[a + 2])
+
+
+@njit(cache=True, inline="always")
 def path_frame(model, s):
     """(x, y, sin theta, cos theta) at arc length s of the model's path, theta its heading there."""
-    a, f = path_segment(model, PATH_GRID, PATH, s)
-    x, y = path_point(model, a, f)
+    a, f = _path_segment(model, s)
+    x, y = _path_point(model, a, f)
     return x, y, model[a + 4], model[a + 5]
 
 
 @njit(cache=True, inline="always")
 def path_pose(model, s):
     """(x, y, theta) at arc length s of the model's path table, as ``geometry.Path.pose``."""
-    a, f = path_segment(model, PATH_GRID, PATH, s)
-    x, y = path_point(model, a, f)
+    a, f = _path_segment(model, s)
+    x, y = _path_point(model, a, f)
     return x, y, model[a + 3]
 
 
@@ -205,18 +217,6 @@ def _next_car(state, base, mode, model, w0, w1, w2, w3, w4, w5):
     return (_row(model, f, x0, x1, x2, w0, w1, w2), _row(model, f + 6, x0, x1, x2, w0, w1, w2),
             _row(model, f + 12, x0, x1, x2, w0, w1, w2), _row(model, f + 21, y0, y1, y2, w3, w4, w5),
             _row(model, f + 27, y0, y1, y2, w3, w4, w5), _row(model, f + 33, y0, y1, y2, w3, w4, w5))
-
-
-@njit(cache=True, inline="always")
-def _next_cv_car(state, base, model, w1, w2, w4, w5):
-    """:func:`_next_car` of a CV car when ``cv_is_kinematic``: the same sums in the same order without their zero
-    terms (equal to the last bit; at most a zero's sign differs), w0 = w3 = 0 (S's first column per axis is zero)."""
-    f = DYNAMICS
-    x0, x1, y0, y1 = state[base], state[base + 1], state[base + 3], state[base + 4]
-    return (model[f] * x0 + model[f + 1] * x1 + (model[f + 37] * w1 + model[f + 38] * w2),
-            model[f + 7] * x1 + (model[f + 43] * w1 + model[f + 44] * w2), 0.0,
-            model[f + 21] * y0 + model[f + 22] * y1 + (model[f + 58] * w4 + model[f + 59] * w5),
-            model[f + 28] * y1 + (model[f + 64] * w4 + model[f + 65] * w5), 0.0)
 
 
 @njit(cache=True, inline="always")
@@ -317,26 +317,18 @@ def transition_words_at(state, action_index, s0, s1, s2, s3, model, nxt, reactiv
     n = (state.shape[0] - HEADER) // CAR_FIELDS
     s, v, a, ex, ey, e_sin, e_cos, frame = _next_ego_at(state, action_index, model, frame)
     collided, reward = False, model[ACTION_COSTS + action_index]
-    kinematic = model[CV_KINEMATIC] != 0.0
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
         mode = 0 if u < model[CV_PROBABILITY + int(state[base + MODE])] else 1
-        if mode == 0 and kinematic:  # the common case (~4 cars in 5): four normals, fourteen products
-            w1, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
-            w2, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
-            w4, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
-            w5, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
-            x, vx, ax, y, vy, ay = _next_cv_car(state, base, model, w1, w2, w4, w5)
-        else:
-            c = NOISE_COLUMNS + 6 * mode
-            w0, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c)
-            w1, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 1)
-            w2, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 2)
-            w3, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 3)
-            w4, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 4)
-            w5, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 5)
-            x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, w0, w1, w2, w3, w4, w5)
+        c = NOISE_COLUMNS + 6 * mode
+        w0, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c)
+        w1, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 1)
+        w2, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 2)
+        w3, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 3)
+        w4, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 4)
+        w5, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 5)
+        x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, w0, w1, w2, w3, w4, w5)
         _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
         car_reward, hit = _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model,
                                          reactive)
