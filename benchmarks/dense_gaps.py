@@ -37,7 +37,7 @@ GO = max(ACCELERATIONS)
 """m/s^2: the ego's acceleration once it leaves the stop line."""
 
 
-def episode_seeds(turn: str, density: float, episodes: int, base_seed: int = 0) -> list[int]:
+def world_seeds(turn: str, density: float, episodes: int, base_seed: int = 0) -> list[int]:
     """The SUMO world's seeds (``env.reset(seed)``) of episodes 0..episodes-1 of the ``density`` experiment's cell
     (turn, density): ``simulate`` derives them from the episodes' seeds, as it does the policy's."""
     experiment = EXPERIMENTS["density"]
@@ -116,7 +116,7 @@ def main() -> None:
     threshold = env.config.braking_threshold
     departures = np.arange(args.first, args.latest + 1e-9, args.step)
     start, results = time.process_time(), []
-    for episode, seed in enumerate(episode_seeds(args.turn, args.density, args.episodes, args.seed)):
+    for episode, seed in enumerate(world_seeds(args.turn, args.density, args.episodes, args.seed)):
         results.append({"episode": episode, **scan(env, seed, departures, args.tail, threshold)})  # "seed": the world's
         print(json.dumps(results[-1]), flush=True)
     summary = {"turn": args.turn, "density": args.density, "episodes": len(results), "first": args.first,

@@ -29,7 +29,7 @@ def test_the_scan_meets_the_traffic_of_the_density_experiment():
     env = make_env(cell, {})
     policy = make_policy(cell, make_problem(cell, {}), {}, task.seed)
     history = pomdpkit.simulate(env, policy, max_steps=8, seed=task.seed, keep_beliefs=False)
-    env.reset(dense_gaps.episode_seeds("right", 0.9, 2)[1])
+    env.reset(dense_gaps.world_seeds("right", 0.9, 2)[1])
     for action, seen in zip(history.actions, history.observations, strict=True):
         again = env.step(action)[0]
         assert again.ids == seen.ids and np.array_equal(again.cars, seen.cars)
@@ -43,7 +43,7 @@ def test_an_empty_road_is_a_gap_at_once_and_dense_traffic_is_not():
     gone = dense_gaps.departure(free, 3, 0.0, tail=0.0, threshold=0.5)
     assert gone["crossed"] and not gone["collision"] and gone["braking_steps"] == 0
     dense = pomdpkit.make_env("tjunction-sumo", turn="right", density=0.9)
-    seed = dense_gaps.episode_seeds("right", 0.9, 1)[0]
+    seed = dense_gaps.world_seeds("right", 0.9, 1)[0]
     now = dense_gaps.departure(dense, seed, 0.0, tail=5.0, threshold=0.5)
     # Episode 0 of density 0.9: going at once makes a driver brake for 20 steps before the ego has crossed.
     assert now["crossed"] and now["braking_steps"] == 20 and now["tail_steps"] == 17
