@@ -66,16 +66,18 @@ def command(function: Callable[[list[str]], int | None]) -> Callable[[list[str]]
 
 # --- values on the command line ------------------------------------------------------------------------------
 _FLOAT_WORDS = {"inf": math.inf, "+inf": math.inf, "-inf": -math.inf, "nan": math.nan}
+_WORDS = {**_FLOAT_WORDS, "true": True, "false": False, "none": None, "null": None}  # as JSON and shells write them
 
 
 def parse_value(text: str) -> Any:
     """A ``--set`` value: a Python literal where the text is one, else the text itself.
 
     A number written with an exponent that is a whole number (``1e3``) is the integer (1000), so that it fits an
-    integer parameter such as ``tree_queries``; ``inf``, ``-inf`` and ``nan`` are floats.
+    integer parameter such as ``tree_queries``; ``inf``, ``-inf`` and ``nan`` are floats; ``true``, ``false``,
+    ``none`` and ``null`` in any case are True, False and None.
     """
-    if text.strip().lower() in _FLOAT_WORDS:
-        return _FLOAT_WORDS[text.strip().lower()]
+    if text.strip().lower() in _WORDS:
+        return _WORDS[text.strip().lower()]
     try:
         value = ast.literal_eval(text)
     except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError):

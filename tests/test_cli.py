@@ -54,6 +54,7 @@ def test_run_help_shows_every_default(capsys):
 @pytest.mark.parametrize(("text", "value"), [
     ("1e3", 1000), ("2.5e2", 250), ("1000", 1000), ("1000.0", 1000.0), ("1.5e-1", 0.15), ("0.9", 0.9),
     ("inf", math.inf), ("'left'", "left"), ("left", "left"), ("(1, 2)", (1, 2)), ("None", None),
+    ("false", False), ("True", True), ("TRUE", True), ("null", None), ("'false'", "false"),
 ])
 def test_set_values_are_literals_and_whole_exponents_are_integers(text, value):
     parsed = parse_value(text)
