@@ -96,12 +96,17 @@ class TJunctionBelief(Distribution):
             vector = self._sample_numpy(noise)
         return TJunctionState(vector, self.ids)
 
-    def sample_vectors(self, count: int, rng: np.random.Generator) -> np.ndarray:
-        """``count`` state vectors drawn as by :meth:`sample`, shape (count, HEADER + CAR_FIELDS * n)."""
-        if self._kernels is not None:
-            return self._kernels.sample_states(self._header, self.tracks.means, self._factors, self._cumulative,
-                                               count, rng)
-        return np.stack([self.sample(rng).vector for _ in range(count)])
+    def sample_vectors(self, count: int, rng: np.random.Generator, keep: np.ndarray | None = None) -> np.ndarray:
+        """``count`` state vectors drawn as by :meth:`sample`, shape (count, HEADER + CAR_FIELDS * n); with
+        ``keep`` (track indices, increasing) only those tracks' cars, in that order."""
+        if self._kernels is None:
+            belief = self if keep is None else attrs.evolve(self, ids=[self.ids[k] for k in keep],
+                                                             tracks=self.tracks.take(keep))
+            return np.stack([belief.sample(rng).vector for _ in range(count)])
+        means, factors, cumulative = self.tracks.means, self._factors, self._cumulative
+        if keep is not None:
+            means, factors, cumulative = means[keep], factors[keep], cumulative[keep]
+        return self._kernels.sample_states(self._header, means, factors, cumulative, count, rng)
 
     def _sample_numpy(self, noise: np.ndarray) -> np.ndarray:
         """``kernels.sample_state`` in numpy: the mode inverts the cumulative probabilities at Phi(noise[:, 6])."""

@@ -47,6 +47,7 @@ from ..observation import EgoState, Observation
 from ..reward import ACCELERATIONS, Reward
 from ..visibility import sight_block
 from . import reference
+from .departed import departed_cars, departure_line
 from .dynamics import MotionModel, SensorModel, car_imm
 from .reaction import DriverReaction, reaction_or_none
 from .scene import InitialScene, compiled_kernels
@@ -113,12 +114,15 @@ class TJunction(POMDP):
     reaction: DriverReaction | None = attrs.field(default=None, converter=reaction_or_none)  # None: cars ignore the ego
     geometry: TJunctionGeometry = attrs.field(factory=TJunctionGeometry)
     use_kernels: bool = attrs.field(default=True)  # False: always the numpy reference (for tests and debugging)
+    drop_departed_cars: bool = attrs.field(default=True, validator=attrs.validators.instance_of(bool))  # departed.py
+
 
     motion: MotionModel = attrs.field(init=False)
     sensor: SensorModel = attrs.field(init=False)
     path: Path = attrs.field(init=False, repr=False)  # the ego's path; arc length 0 is 10 m before the stop line
     sight: np.ndarray = attrs.field(init=False, repr=False)  # visibility.sight_block of the buildings
     motion_arrays: tuple = attrs.field(init=False, repr=False)  # F (2, 6, 6), S (2, 6, 6), switch thresholds (2,)
+    departure: tuple = attrs.field(init=False, repr=False)  # departed.departure_line: (direction, x_line)
     _model_vector: Any = attrs.field(init=False, repr=False)
     _rewards: dict = attrs.field(init=False, repr=False)  # action -> reward by next status (RUNNING, COLLIDED, CROSSED)
 
@@ -135,6 +139,7 @@ class TJunction(POMDP):
                                         g.car_width / 2))
         F, _ = self.motion.matrices()
         set_(self, "motion_arrays", (F, self.motion.noise_factors(), self.motion.switch_thresholds()))
+        set_(self, "departure", departure_line(self))
         kernels = self._kernels
         set_(self, "_model_vector", kernels.pack_model(self) if kernels is not None else None)
         r = self.reward_model
@@ -214,9 +219,19 @@ class TJunction(POMDP):
 
         step = kernels.search_step if self._kernels.reacts(self._model_vector) else kernels.search_step_ignoring
         return CompiledModel(step=step, is_terminal=kernels.search_is_terminal,
-                             data=(self._model_vector,), actions=ACCELERATIONS, sample_states=_sample_vectors,
+                             data=(self._model_vector,), actions=ACCELERATIONS, sample_states=self._planning_states,
                              from_vector=_state_of_vector, observe=kernels.search_observe,
                              observation_log_likelihood=kernels.search_log_likelihood)
+
+    def _planning_states(self, belief, count: int, rng: np.random.Generator) -> np.ndarray:
+        """The compiled search's root states: ``count`` vectors drawn from ``belief``, without its departed cars
+        (``departed.py``) when ``drop_departed_cars``."""
+        tracks = getattr(belief, "tracks", None)
+        if self.drop_departed_cars and tracks is not None and tracks.n_tracks:
+            departed = departed_cars(self, *tracks.combined())
+            if departed.any():
+                return belief.sample_vectors(count, rng, keep=np.flatnonzero(~departed))
+        return _sample_vectors(belief, count, rng)
 
     def gym_observation_encoding(self, max_cars: int = 16):
         """For ``pomdpkit.gym``: observations as a ``Dict`` of arrays (``gym_spaces.TJunctionObservations``)."""
