@@ -50,6 +50,20 @@ def test_departed_cars_are_beyond_the_line_driving_away_in_their_lane(turn):
     np.testing.assert_array_equal(departed_cars(p, mean, covariance), [d for _, d in rows])
 
 
+@pytest.mark.parametrize("turn", ["right", "left"])
+def test_an_uncertain_speed_or_lane_keeps_a_car(turn):
+    """Three standard deviations of the speed along x and of y must clear the thresholds too."""
+    p = PROBLEMS[turn]
+    direction, line = p.departure
+    lane_y = 1.6 if direction < 0 else -1.6
+    mean = np.array([[line + direction * 10, direction * 4, 0, lane_y, 0, 0]] * 3, dtype=float)
+    variances = [[0.01, 0.25, 1, 0.01, 0.01, 1],  # speed 4 >= 2 + 3 * 0.5: departed
+                 [0.01, 1.0, 1, 0.01, 0.01, 1],  # speed 4 < 2 + 3 * 1: kept
+                 [0.01, 0.01, 1, 0.36, 0.01, 1]]  # |y| 1.6 < 3 * 0.6: perhaps across the centre line, kept
+    covariance = np.array([np.diag(v) for v in variances])
+    np.testing.assert_array_equal(departed_cars(p, mean, covariance), [True, False, False])
+
+
 def _scene(rng, turn, n_kept, n_departed):
     """A state with ``n_kept`` cars anywhere near the junction (any velocity, in the ego's way too) and then
     ``n_departed`` departed ones, the ego anywhere on its path."""

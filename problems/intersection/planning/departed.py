@@ -4,7 +4,8 @@ states (``TJunction.drop_departed_cars``, on by default).
 The ego's path runs one way along x once it turns: east on the right turn, west on the left. A car has departed
 when it drives the other way (at least :data:`MIN_SPEED` m/s along x) in its lane (westbound, the far lane, on the
 right turn; eastbound, the near lane, on the left turn) and its centre lies beyond every centre the ego's footprint
-takes along its path by more than :data:`reach` (x, three standard deviations of its belief included). In such a
+takes along its path by more than :data:`reach`, each with three standard deviations of its belief to spare (its
+x, its speed along x and its y, on the lane's side of the road's centre line). In such a
 state the car changes nothing of a step but its own motion:
 
 - it cannot touch the ego: the centres are farther apart than the two footprints' circumscribed diameter
@@ -68,8 +69,8 @@ def departed_cars(problem, mean: np.ndarray, covariance: np.ndarray) -> np.ndarr
     if direction == 0.0 or mean.shape[0] == 0:
         return np.zeros(mean.shape[0], dtype=bool)
     x, vx, y = mean[:, 0], mean[:, 1], mean[:, 3]
-    x_std = np.sqrt(np.maximum(covariance[:, 0, 0], 0.0))
-    in_lane = y > 0.0 if direction < 0.0 else y < 0.0  # westbound cars drive on y > 0 (``geometry``)
-    away = direction * vx >= MIN_SPEED
+    x_std, vx_std, y_std = (np.sqrt(np.maximum(covariance[:, k, k], 0.0)) for k in (0, 1, 3))
+    in_lane = -direction * y > 3.0 * y_std  # westbound cars drive on y > 0 (``geometry``)
+    away = direction * vx >= MIN_SPEED + 3.0 * vx_std
     beyond = direction * (x - x_line) > 3.0 * x_std
     return in_lane & away & beyond
