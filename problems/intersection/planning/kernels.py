@@ -273,13 +273,19 @@ def transition_into(state, action_index, noise, model, nxt):
     return _settle(state, nxt, s, v, a, collided, reward, model)
 
 
+# The six columns in a loop, not written out: each written-out draw inlined the ziggurat (its rejection steps
+# included) once more into every kernel stepping the model, and numba's compile time grows with that code.
 @njit(cache=True, inline="always")
-def _normal_if(s0, s1, s2, s3, model, used):
-    """A standard normal from the stream's words where the mode's S uses the column (``model[used]`` 1), else 0:
-    (z, s0, s1, s2, s3)."""
-    if model[used] != 0.0:
-        return standard_normal_of(s0, s1, s2, s3)
-    return 0.0, s0, s1, s2, s3
+def _draw_car_noise(s0, s1, s2, s3, model, used, out, base):
+    """A car step's six noise values into ``out[base:base + 6]`` (where its next state goes next): a standard
+    normal from the stream's words where the mode's S uses the column (``model[used + k]`` 1), else 0; returns the
+    words advanced."""
+    for k in range(6):
+        z = 0.0
+        if model[used + k] != 0.0:
+            z, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
+        out[base + k] = z
+    return s0, s1, s2, s3
 
 
 @njit(cache=True, inline="always")
@@ -313,7 +319,7 @@ def transition_words(state, action_index, s0, s1, s2, s3, model, nxt, reactive):
 def transition_words_at(state, action_index, s0, s1, s2, s3, model, nxt, reactive, frame):
     """:func:`transition_words` given ``frame``, the path's frame (s, x, y, sin, cos) at some arc length s
     (:data:`NO_FRAME`: none), reused when the ego ends the step there: (reward, s0, s1, s2, s3, the frame at the
-    ego's new arc length)."""
+    ego's new arc length). ``nxt`` must not be ``state``: each car's noise passes through its slots in ``nxt``."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
     s, v, a, ex, ey, e_sin, e_cos, frame = _next_ego_at(state, action_index, model, frame)
     collided, reward = False, model[ACTION_COSTS + action_index]
@@ -321,14 +327,9 @@ def transition_words_at(state, action_index, s0, s1, s2, s3, model, nxt, reactiv
         base = HEADER + CAR_FIELDS * i
         u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
         mode = 0 if u < model[CV_PROBABILITY + int(state[base + MODE])] else 1
-        c = NOISE_COLUMNS + 6 * mode
-        w0, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c)
-        w1, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 1)
-        w2, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 2)
-        w3, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 3)
-        w4, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 4)
-        w5, s0, s1, s2, s3 = _normal_if(s0, s1, s2, s3, model, c + 5)
-        x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, w0, w1, w2, w3, w4, w5)
+        s0, s1, s2, s3 = _draw_car_noise(s0, s1, s2, s3, model, NOISE_COLUMNS + 6 * mode, nxt, base)
+        x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, nxt[base], nxt[base + 1], nxt[base + 2],
+                                         nxt[base + 3], nxt[base + 4], nxt[base + 5])
         _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
         car_reward, hit = _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model,
                                          reactive)
