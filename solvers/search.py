@@ -174,6 +174,9 @@ class TreeSearchPlanner(OnlinePlanner):
             h_rewards, h_cumulative, h_observation = tree.h_rewards, tree.h_cumulative, tree.h_observation
             density, bisect = problem.observation, bisect_right
         track_spread = getattr(shape.criterion, "reads_spread", True)  # h_low, h_high: what NormalizedUCB reads
+        # a node's states are read by widening, by root_states="particles" (the kept root) and by a tree shown in
+        # info; otherwise storing one per step only costs time (as in the compiled engine)
+        keep_particles = widening or weighted or shape.root_states == "particles" or shape.tree_in_info
         clock = time.perf_counter
         uniforms, position = [], _UNIFORM_BLOCK  # revisit draws: one numpy call for many, drawn on first use
         max_depth = 0
@@ -212,7 +215,7 @@ class TreeSearchPlanner(OnlinePlanner):
                         child = len(h_visits)
                         h_visits.append(0)
                         h_arrivals.append(1)
-                        h_particles.append([next_state])
+                        h_particles.append([next_state] if keep_particles else [])
                         h_depth.append(d)
                         h_observation.append(observation)
                         h_actions.append([])
@@ -230,7 +233,8 @@ class TreeSearchPlanner(OnlinePlanner):
                         if d < depth and (is_terminal is None or not is_terminal(next_state)):
                             value = leaf(next_state, depth - d, rng) if constant is None else constant
                         break
-                    h_particles[child].append(next_state)
+                    if keep_particles:
+                        h_particles[child].append(next_state)
                     if widening:
                         a_outcomes[chosen].append(child)
                     if weighted:
