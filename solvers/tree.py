@@ -2,9 +2,10 @@
 
 Two kinds of node alternate. A *history* node h (an action-observation history) has, at index h of the history
 lists: ``h_visits`` N(h) (simulations that chose an action there), ``h_arrivals`` (simulations that moved into it),
-``h_particles`` (the states those simulations carried), ``h_depth`` (actions from the root), ``h_observation``
-(the observation that led to it), ``h_actions`` (its action-node ids) and ``h_low`` / ``h_high`` (the least and
-greatest return simulated from it, which the normalised criterion reads; the Python loop tracks them only
+``h_particles`` (the states those simulations carried, kept only when something reads them: widening,
+``root_states="particles"``, a tree in ``info``), ``h_depth`` (actions from the root), ``h_observation`` (the
+observation that led to it), ``h_actions`` (its action-node ids) and ``h_low`` / ``h_high`` (the least and greatest
+return simulated from it, which the normalised criterion reads; the Python loop tracks them only
 for a criterion that reads them). POMCPOW's weighted observation nodes
 also keep ``h_rewards`` (the reward of the step that produced each particle) and ``h_cumulative`` (the running
 sum of the particles' observation weights). An *action* node (h, a) has, at its index
