@@ -67,10 +67,10 @@ def main() -> int:
     args = parser.parse_args()
     for turn in args.turns:
         problem, beliefs = dense_beliefs(turn, args.density, args.beliefs)
-        kept = [int((~departed_cars(problem, *b.tracks.combined())).sum()) for b in beliefs]
+        kept = [int((~departed_cars(problem, *b.tracks.combined())).sum()) for b in beliefs]  # what "on" keeps
         print(json.dumps({"kind": "beliefs", "turn": turn, "density": args.density,
                           "cars": [b.n_cars for b in beliefs], "kept": kept}), flush=True)
-        models = {"on": problem, "off": attrs.evolve(problem, drop_departed_cars=False)}
+        models = {"on": attrs.evolve(problem, drop_departed_cars=True), "off": problem}
         for name in args.rows:
             planners = {label: ROWS[name].build(model, 1) for label, model in models.items()}
             for planner in planners.values():

@@ -125,13 +125,14 @@ def _belief(turn):
 @pytest.mark.parametrize("turn", ["right", "left"])
 def test_the_compiled_search_draws_its_root_states_without_departed_cars(turn):
     belief = _belief(turn)
-    roots = PROBLEMS[turn].compiled_model().sample_states(belief, 500, np.random.default_rng(0))
+    dropping = attrs.evolve(PROBLEMS[turn], drop_departed_cars=True)
+    roots = dropping.compiled_model().sample_states(belief, 500, np.random.default_rng(0))
     assert roots.shape == (500, HEADER + 2 * CAR_FIELDS)
     expected = belief.sample_vectors(500, np.random.default_rng(0), keep=np.array([0, 2]))
     np.testing.assert_array_equal(roots, expected)
     cars = roots[:, HEADER:].reshape(500, 2, CAR_FIELDS)
     np.testing.assert_allclose(cars[:, :, 0].mean(axis=0), [-40, 40], atol=0.1)  # tracks 0 and 2, in order
-    everything = attrs.evolve(PROBLEMS[turn], drop_departed_cars=False).compiled_model()
+    everything = PROBLEMS[turn].compiled_model()  # off by default: every car
     assert everything.sample_states(belief, 10, np.random.default_rng(0)).shape == (10, HEADER + 4 * CAR_FIELDS)
 
 

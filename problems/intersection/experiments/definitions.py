@@ -306,10 +306,12 @@ PHANTOM_SETTINGS = ("occlusion", "phantom_speed", "phantom_position_std")
 def _problem_settings(problem: Any, per_cell: set, occluded_cells: bool) -> dict:
     """The planning model's settings as JSON; at the open junction (``occlusion`` none, and no cell with buildings)
     its buildings' and phantoms' settings are left out: they change nothing there, so the results files written
-    before they existed still resume."""
+    before they existed still resume; so is ``drop_departed_cars`` when False (the default, the model before it)."""
     settings = _without(plain_config(problem), per_cell)
     if problem.occlusion == "none" and not occluded_cells:
         settings = _without(settings, set(PHANTOM_SETTINGS))
+    if not problem.drop_departed_cars:
+        settings = _without(settings, {"drop_departed_cars"})
     return settings
 
 

@@ -1,5 +1,5 @@
-"""Departed cars: cars that have passed the junction away from the ego's way, which the planner leaves out of its
-states (``TJunction.drop_departed_cars``, on by default).
+"""Departed cars: cars that have passed the junction away from the ego's way, which the compiled search can leave out
+of its states (``TJunction.drop_departed_cars``, off by default).
 
 The ego's path runs one way along x once it turns: east on the right turn, west on the left. A car has departed
 when it drives the other way (at least :data:`MIN_SPEED` m/s along x) in its lane (westbound, the far lane, on the
@@ -18,9 +18,12 @@ state the car changes nothing of a step but its own motion:
 
 tests/test_tjunction_departed.py checks these step by step on random states (the same ego, reward, status, other
 cars and rule actions without the departed cars). What is assumed is that a departed car stays departed: SUMO's
-cars keep their lanes and do not reverse, so it drives on away. The planning model's CA mode could, over many
-steps, slow such a car and bring it back; leaving it out drops that artefact with the car. A search with fewer
-cars costs less: at density 0.9 about a quarter of the tracked cars have departed.
+cars keep their lanes and do not reverse, so it drives on away. The planning model's CA mode can, over many
+steps, slow such a car and bring it back (its motion is linear: a braking car reverses); leaving it out drops that
+with the car. So the option changes what the planner predicts, not only what it costs: at density 0.9 about a
+quarter of the tracked cars have departed, decisions cost 1.15-1.24x less, and the paper's planner crosses the
+right turn more often and sooner (README, Speed). Off by default, so that the measured results stay those of the
+model they were measured with.
 """
 
 from __future__ import annotations

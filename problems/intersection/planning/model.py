@@ -114,7 +114,7 @@ class TJunction(POMDP):
     reaction: DriverReaction | None = attrs.field(default=None, converter=reaction_or_none)  # None: cars ignore the ego
     geometry: TJunctionGeometry = attrs.field(factory=TJunctionGeometry)
     use_kernels: bool = attrs.field(default=True)  # False: always the numpy reference (for tests and debugging)
-    drop_departed_cars: bool = attrs.field(default=True, validator=attrs.validators.instance_of(bool))  # departed.py
+    drop_departed_cars: bool = attrs.field(default=False, validator=attrs.validators.instance_of(bool))  # departed.py
 
 
     motion: MotionModel = attrs.field(init=False)
