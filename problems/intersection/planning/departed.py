@@ -18,12 +18,10 @@ state the car changes nothing of a step but its own motion:
 
 tests/test_tjunction_departed.py checks these step by step on random states (the same ego, reward, status, other
 cars and rule actions without the departed cars). What is assumed is that a departed car stays departed: SUMO's
-cars keep their lanes and do not reverse, so it drives on away. The planning model's CA mode can, over many
-steps, slow such a car and bring it back (its motion is linear: a braking car reverses); leaving it out drops that
-with the car. So the option changes what the planner predicts, not only what it costs: at density 0.9 about a
-quarter of the tracked cars have departed, decisions cost 1.15-1.24x less, and the paper's planner crosses the
-right turn more often and sooner (README, Speed). Off by default, so that the measured results stay those of the
-model they were measured with.
+cars keep their lanes and do not reverse, so it drives on away (the planning model's linear motion would let a
+braking one reverse over many steps; the departed cars of dense SUMO traffic drive at ~11-13 m/s in the CV mode).
+The option is off by default: the paper's planner decided differently with it in dense traffic, for reasons not
+established (README, Speed), and the measured results stay those of the model they were measured with.
 """
 
 from __future__ import annotations
