@@ -43,8 +43,8 @@ def departure_line(problem) -> tuple[float, float]:
     (then no car is ever departed); ``x_line`` the x beyond which a car's centre is out of reach."""
     path, g = problem.path, problem.geometry
     x, _, theta = path.pose(np.linspace(0.0, path.length, 2001))
-    centres = x - g.car_length / 2 * np.sin(theta)  # the ego's centre, half a car behind its front (kernels)
     sin_theta = np.sin(theta)
+    centres = x - g.car_length / 2 * sin_theta  # the ego's centre, half a car behind its front (kernels)
     if np.all(sin_theta >= -1e-12):
         direction, edge = -1.0, float(centres.min())
     elif np.all(sin_theta <= 1e-12):

@@ -116,13 +116,12 @@ class TJunction(POMDP):
     use_kernels: bool = attrs.field(default=True)  # False: always the numpy reference (for tests and debugging)
     drop_departed_cars: bool = attrs.field(default=False, validator=attrs.validators.instance_of(bool))  # departed.py
 
-
     motion: MotionModel = attrs.field(init=False)
     sensor: SensorModel = attrs.field(init=False)
     path: Path = attrs.field(init=False, repr=False)  # the ego's path; arc length 0 is 10 m before the stop line
     sight: np.ndarray = attrs.field(init=False, repr=False)  # visibility.sight_block of the buildings
     motion_arrays: tuple = attrs.field(init=False, repr=False)  # F (2, 6, 6), S (2, 6, 6), switch thresholds (2,)
-    departure: tuple = attrs.field(init=False, repr=False)  # departed.departure_line: (direction, x_line)
+    _departure: tuple | None = attrs.field(init=False, repr=False, default=None)  # see departure
     _model_vector: Any = attrs.field(init=False, repr=False)
     _rewards: dict = attrs.field(init=False, repr=False)  # action -> reward by next status (RUNNING, COLLIDED, CROSSED)
 
@@ -139,7 +138,6 @@ class TJunction(POMDP):
                                         g.car_width / 2))
         F, _ = self.motion.matrices()
         set_(self, "motion_arrays", (F, self.motion.noise_factors(), self.motion.switch_thresholds()))
-        set_(self, "departure", departure_line(self))
         kernels = self._kernels
         set_(self, "_model_vector", kernels.pack_model(self) if kernels is not None else None)
         r = self.reward_model
@@ -222,6 +220,14 @@ class TJunction(POMDP):
                              data=(self._model_vector,), actions=ACCELERATIONS, sample_states=self._planning_states,
                              from_vector=_state_of_vector, observe=kernels.search_observe,
                              observation_log_likelihood=kernels.search_log_likelihood)
+
+    @property
+    def departure(self) -> tuple[float, float]:
+        """``departed.departure_line`` of this problem (direction, x_line), computed on first use (only the search
+        with ``drop_departed_cars`` reads it: ~0.2 ms that every other problem skips)."""
+        if self._departure is None:
+            object.__setattr__(self, "_departure", departure_line(self))
+        return self._departure
 
     def _planning_states(self, belief, count: int, rng: np.random.Generator) -> np.ndarray:
         """The compiled search's root states: ``count`` vectors drawn from ``belief``, without its departed cars
