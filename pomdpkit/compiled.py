@@ -100,6 +100,11 @@ class CompiledModel:
       once.
     - ``observation_log_likelihood`` (optional): ``(observation, action_index, next_state, data) -> float``,
       log p(observation | action, next_state); with ``observe`` it lets POMCPOW search compiled.
+    - ``random_leaf`` (optional): ``random_leaf(state, depth_remaining, stream, leaf_data) -> float`` with
+      ``leaf_data = (data, numpy.array([discount]))``: the search's default leaf, the uniformly random rollout over
+      ``rollout_step``, written for this model, with the same draws in the same order and so the same value bit for
+      bit; the search calls it in place of its generic rollout (the tables' keeps the state index and the stream in
+      registers).
     """
 
     step: Any = attrs.field(validator=_kernel_taking("state", "action_index", "stream", "data", "out"))
@@ -116,6 +121,8 @@ class CompiledModel:
     to_vector: Callable[[Any], Any] | None = attrs.field(default=None, validator=_optional_callable)
     observation_log_likelihood: Any = attrs.field(
         default=None, validator=_kernel_taking("observation", "action_index", "next_state", "data"))
+    random_leaf: Any = attrs.field(default=None,
+                                   validator=_kernel_taking("state", "depth_remaining", "stream", "leaf_data"))
 
 
 @attrs.frozen

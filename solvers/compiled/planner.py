@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from pomdpkit import POMDP
-from pomdpkit.compiled import CompiledModel
+from pomdpkit.compiled import CompiledLeaf, CompiledModel
 from pomdpkit.compiled_random import seeded_stream, stream_from
 
 from ..backend import CompiledParts
@@ -44,12 +44,15 @@ class CompiledPlanner(OnlinePlanner):
         self.parts, self.model = parts, parts.model
         self.shape = shape = solver.shape()
         self._select, self._select_params = shape.criterion.kernel()
-        leaf = parts.leaf
+        leaf, kind = parts.leaf, parts.kind
+        if kind == "random" and self.model.random_leaf is not None:  # the model's own random rollout: same values
+            discount = np.array([float(problem.discount)])
+            leaf, kind = CompiledLeaf(self.model.random_leaf, (self.model.data, discount)), "estimate"
         self._estimate, self._leaf_data = (leaf.estimate, leaf.data) if leaf is not None else (engine.no_estimate, ())
         self._config = engine.config(
             solver.depth, float(problem.discount), len(self.model.actions), k_o=float(shape.k_observation),
             alpha_o=float(shape.alpha_observation), init_n=shape.init_n, init_q=float(shape.init_q),
-            leaf_kind=_LEAF_KINDS[parts.kind], leaf_value=parts.value, expand=shape.expand, weighted=shape.weighted,
+            leaf_kind=_LEAF_KINDS[kind], leaf_value=parts.value, expand=shape.expand, weighted=shape.weighted,
             spread=getattr(shape.criterion, "reads_spread", True),
             particles=shape.root_states == "particles" or shape.tree_in_info)
         if shape.weighted:

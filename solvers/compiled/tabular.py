@@ -15,7 +15,7 @@ import numpy as np
 
 from pomdpkit import Categorical, Deterministic, Particles
 from pomdpkit.compiled import CompiledModel
-from pomdpkit.compiled_random import uniform
+from pomdpkit.compiled_random import load_words, store_words, uniform, uniform_of
 
 from ..tabular import TabularModel
 
@@ -72,13 +72,43 @@ def tabular_is_terminal(state, data):
     return data[7][int(state[0])]
 
 
+# Without reference counting (it allocates nothing): the search calls it once per simulation (engine.py's
+# random_rollout says why that matters).
+@numba.njit(cache=True, _nrt=False)
+def tabular_random_leaf(state, depth_remaining, stream, leaf_data):
+    """``CompiledModel.random_leaf`` of the tables: the engine's ``random_rollout`` over :func:`tabular_transition`
+    (an action by ``integers``, then the transition's uniform, per step, until terminal or ``depth_remaining``
+    steps), the same numbers; ``leaf_data`` = (the tables' data, [discount]). The state index and the stream's words
+    stay in registers."""
+    data, gamma = leaf_data[0], leaf_data[1][0]
+    t_start, t_next, t_cumulative, t_reward, terminal = data[0], data[1], data[2], data[3], data[7]
+    n_actions = data[8][1]
+    s = np.int64(state[0])
+    s0, s1, s2, s3 = load_words(stream)
+    total, weight, k = 0.0, 1.0, 0
+    while k < depth_remaining and not terminal[s]:
+        u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
+        row = s * n_actions + np.int64(u * n_actions)  # integers(stream, n_actions)
+        u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
+        entry = t_start[row]
+        for j in range(t_start[row], t_start[row + 1] - 1):  # _draw's entry, counted (the cumulatives ascend)
+            entry += np.int64(u >= t_cumulative[j])
+        total += weight * t_reward[entry]
+        weight *= gamma
+        s = t_next[entry]
+        k += 1
+    store_words(stream, s0, s1, s2, s3)
+    return total
+
+
 def compiled_tabular_model(model: TabularModel) -> CompiledModel:
     """The tables as a compiled model over state vectors ``[index]``; its Python parts are module-level callables
     holding ``model``, so a planner built on it pickles (process pools send it to their workers)."""
     data = (model.t_start, model.t_next, model.t_cumulative, model.t_reward, model.o_start, model.o_value,
             model.o_cumulative, model.terminal, np.array([len(model.states), len(model.actions)], np.int64))
     return CompiledModel(tabular_step, tabular_is_terminal, data, model.actions, TableRootSampler(model),
-                         TableState(model), TableObservationKey(model), tabular_transition)
+                         TableState(model), TableObservationKey(model), tabular_transition,
+                         random_leaf=tabular_random_leaf)
 
 
 @attrs.frozen
