@@ -33,17 +33,22 @@ def _finite_at_least_zero(instance, attribute, value):
 
 def _upper_bound_selector(tree: SearchTree, c: float, normalized: bool) -> Callable[[int], int]:
     """UCB1's choice at a node, with exploration ``c``, or ``c`` times the spread of the node's returns when
-    ``normalized``: one function for both (not an exploration callback, which would cost a call per node)."""
+    ``normalized``: one function for both (not an exploration callback, which would cost a call per node). The
+    term is c sqrt(ln N) / sqrt(n), its factors looked up, in the compiled kernel's order of operations
+    (``compiled/criteria.py``), so the two backends choose alike."""
     h_visits, h_actions, a_visits, a_value = tree.h_visits, tree.h_actions, tree.a_visits, tree.a_value
     h_low, h_high = tree.h_low, tree.h_high
     log, sqrt, inf = math.log, math.sqrt, math.inf
-    logs = [0.0, 0.0]  # logs[n] = ln n, 0 below 2 (no exploration yet): a lookup instead of a log per node visit
+    sqrt_logs = [0.0, 0.0]  # sqrt_logs[N] = sqrt(ln N), 0 below 2 (no exploration yet)
+    inv_sqrts = [inf]  # inv_sqrts[n] = 1 / sqrt(n) (n = 0 is never read: an untried action is chosen first)
 
-    def log_visits(h: int) -> float:
-        """ln N(h), growing ``logs`` past N(h) first."""
-        n_h = h_visits[h]
-        logs.extend([log(n) for n in range(len(logs), 2 * n_h + 2)])
-        return logs[n_h]
+    def sqrt_log(n: int) -> float:
+        sqrt_logs.extend([sqrt(log(k)) for k in range(len(sqrt_logs), 2 * n + 2)])
+        return sqrt_logs[n]
+
+    def inv_sqrt(n: int) -> float:
+        inv_sqrts.extend([1.0 / sqrt(k) for k in range(len(inv_sqrts), 2 * n + 2)])
+        return inv_sqrts[n]
 
     def select(h: int) -> int:
         children = h_actions[h]
@@ -52,15 +57,18 @@ def _upper_bound_selector(tree: SearchTree, c: float, normalized: bool) -> Calla
             spread = h_high[h] - h_low[h]
             exploration = c * spread if spread > 0.0 and spread != inf else 0.0
         try:
-            log_n = logs[h_visits[h]]
+            exploration *= sqrt_logs[h_visits[h]]
         except IndexError:
-            log_n = log_visits(h)
+            exploration *= sqrt_log(h_visits[h])
         chosen, best = children[0], -inf
         for a in children:
             n = a_visits[a]
             if not n:
                 return a
-            score = a_value[a] + exploration * sqrt(log_n / n)
+            try:
+                score = a_value[a] + exploration * inv_sqrts[n]
+            except IndexError:
+                score = a_value[a] + exploration * inv_sqrt(n)
             if score > best:
                 chosen, best = a, score
         return chosen

@@ -12,16 +12,19 @@ import math
 import numba
 import numpy as np
 
-# ln n for the visit counts a node mostly has: a lookup instead of a libm call at every node visit (~8 % of a
-# Tiger search). The values are math.log's, which numba's log calls too, so a choice never depends on the table;
-# 2**14 entries (128 kB) cover every node but the busiest few, which take the call.
-_LOG_SIZE = 1 << 14
-_LOG = np.array([0.0, 0.0] + [math.log(n) for n in range(2, _LOG_SIZE)])
+# sqrt(ln N) and 1 / sqrt(n) for the visit counts a node and its actions mostly have: two lookups instead of a
+# division and a square root per action (their latency is most of a selection) and a log per node. The exploration
+# term is c sqrt(ln N) / sqrt(n) in that order of operations on both backends (``solvers/criteria.py``), and the
+# tables hold what math.log and math.sqrt give, which numba calls too, so a choice never depends on the table;
+# 2**14 entries each (128 kB) cover every count but the busiest nodes', which take the calls.
+_TABLE_SIZE = 1 << 14
+_SQRT_LOG = np.array([0.0, 0.0] + [math.sqrt(math.log(n)) for n in range(2, _TABLE_SIZE)])
+_INV_SQRT = np.array([math.inf] + [1.0 / math.sqrt(n) for n in range(1, _TABLE_SIZE)])
 
 
 @numba.njit(cache=True)
 def ucb1(h, first, n_actions, h_visits, h_low, h_high, a_visits, a_value, params):
-    """An untried action first, else the highest Q + c sqrt(ln N(h) / N(h, a)); ``params`` = [c]."""
+    """An untried action first, else the highest Q + c sqrt(ln N(h)) / sqrt(N(h, a)); ``params`` = [c]."""
     return _upper_bound(first, n_actions, h_visits[h], a_visits, a_value, params[0])
 
 
@@ -42,13 +45,13 @@ def round_robin(h, first, n_actions, h_visits, h_low, h_high, a_visits, a_value,
 
 @numba.njit(cache=True)
 def _upper_bound(first, n_actions, n_h, a_visits, a_value, c):
-    log_n = _LOG[n_h] if n_h < _LOG_SIZE else math.log(n_h)
+    exploration = c * (_SQRT_LOG[n_h] if n_h < _TABLE_SIZE else math.sqrt(math.log(n_h)))
     chosen, best = first, -math.inf
     for a in range(first, first + n_actions):
         n = a_visits[a]
         if n == 0:
             return a
-        score = a_value[a] + c * math.sqrt(log_n / n)
+        score = a_value[a] + exploration * (_INV_SQRT[n] if n < _TABLE_SIZE else 1.0 / math.sqrt(n))
         if score > best:
             chosen, best = a, score
     return chosen
