@@ -1,0 +1,72 @@
+"""The committed results files (``benchmarks/results/``): complete, and the numbers the README quotes from them are
+the numbers they hold."""
+
+import gzip
+import json
+import pathlib
+from collections import Counter
+
+import pytest
+
+from pomdpkit.problems.intersection.experiments.tables import METRICS, group, paired_difference, summarize
+
+ROOT = pathlib.Path(__file__).parents[1]
+README = (ROOT / "README.md").read_text()
+CELL = "turn=right,density=0.2"
+
+
+@pytest.fixture(scope="module")
+def tradeoff() -> list[dict]:
+    with gzip.open(ROOT / "benchmarks" / "results" / "tradeoff.jsonl.gz", "rt") as lines:
+        records = [json.loads(line) for line in lines]
+    for record in records:
+        assert record.pop("config")["experiment"] == "tradeoff"
+    return records
+
+
+def _quoted(estimate, metric: str) -> str:
+    return estimate.format(METRICS[metric].kind, METRICS[metric].decimals)
+
+
+def test_tradeoff_file_is_the_whole_sweep(tradeoff):
+    cells = Counter(r["cell"] for r in tradeoff)
+    assert len(cells) == 70 and set(cells.values()) == {1000}
+    assert Counter(r["policy"] for r in tradeoff) == {"ttc": 50000, "pomcp": 20000}
+    assert {r["episode"] for r in tradeoff} == set(range(1000))
+
+
+def test_readme_quotes_the_tradeoff_file(tradeoff):
+    planner = [r for r in tradeoff if r["policy"] == "pomcp"]
+    ttc = [r for r in tradeoff if r["policy"] == "ttc"]
+    by_cost = summarize(planner, ("action_cost",), ("time_to_cross", "collision_rate", "braking_time"))
+    by_threshold = summarize(ttc, ("threshold",), ("time_to_cross", "collision_rate"))
+    quoted = [
+        f"time to cross {_quoted(by_cost[(1.0,)]['time_to_cross'], 'time_to_cross')} s",
+        f"braking {_quoted(by_cost[(1.0,)]['braking_time'], 'braking_time')} s at action cost 1",
+        f"({_quoted(by_cost[(100.0,)]['time_to_cross'], 'time_to_cross')} s)",
+        f"{_quoted(by_cost[(150.0,)]['collision_rate'], 'collision_rate')} % collisions at 150",
+        f"{_quoted(by_cost[(200.0,)]['collision_rate'], 'collision_rate')} % at 200",
+        f"{_quoted(by_cost[(300.0,)]['collision_rate'], 'collision_rate')} % at 300 "
+        f"({_quoted(by_cost[(300.0,)]['time_to_cross'], 'time_to_cross')} s)",
+        f"{_quoted(by_cost[(500.0,)]['collision_rate'], 'collision_rate')} % at 500",
+        f"{_quoted(by_cost[(1000.0,)]['collision_rate'], 'collision_rate')} % at 1000",
+        f"episodes, at {_quoted(by_threshold[(1.7,)]['time_to_cross'], 'time_to_cross')} s",
+    ]
+    assert by_threshold[(1.7,)]["collision_rate"].value == 0.0  # "TTC at 1.7 s also has no collision"
+    for cost in (1.0, 2.0, 5.0, 10.0, 50.0, 100.0):  # "no collision in 1000 ... the same up to cost 100"
+        assert by_cost[(cost,)]["collision_rate"].value == 0.0
+    cells = group(tradeoff, ("cell",))
+    planner_at_1 = cells[(f"policy=pomcp,{CELL},action_cost=1.0",)]
+    for threshold in (1.7, 2.0, 4.5):
+        baseline = cells[(f"policy=ttc,{CELL},threshold={threshold}",)]
+        cross = paired_difference(planner_at_1, baseline, "time_to_cross").format("mean", 2)
+        braking = paired_difference(planner_at_1, baseline, "braking_time").format("mean", 2)
+        quoted.append(f"{_signed(cross)} s to cross" if threshold == 1.7 else f"{_signed(cross)} s and")
+        quoted.append(f"{_signed(braking)} s of braking" if threshold == 1.7 else f"{_signed(braking)} s against")
+    text = " ".join(README.split())  # the README wraps its lines
+    missing = [q for q in quoted if q not in text]
+    assert not missing, f"the README does not quote these numbers of benchmarks/results/tradeoff.jsonl.gz: {missing}"
+
+
+def _signed(formatted: str) -> str:
+    return formatted if formatted.startswith("-") else "+" + formatted
