@@ -34,7 +34,9 @@ from .despot_tree import (
     GAMMA,
     LAMBDA,
     LEAF_CONSTANT,
+    LEAF_ESTIMATE,
     LEAF_KIND,
+    LEAF_RANDOM,
     LEAF_VALUE,
     LOWER_KIND,
     LOWER_VALUE,
@@ -141,8 +143,11 @@ class DESPOTPlanner(OnlinePlanner):
                 return "alpha-vector bounds need the problem's tables, and it offers its own compiled_model()"
             index = np.array([explicit.state_index[model.from_vector(np.array([float(i)]))]
                               for i in range(len(explicit.states))], np.int64)
-        return CompiledScenarios(model, leaf if not isinstance(leaf, str) else (LEAF_CONSTANT, 0.0, None, ()),
-                                 index)
+        if isinstance(leaf, str):
+            leaf = (LEAF_CONSTANT, 0.0, None, ())
+        elif leaf[0] == LEAF_RANDOM and model.random_leaf is not None:  # the model's own random rollout: same values
+            leaf = (LEAF_ESTIMATE, 0.0, model.random_leaf, (model.data, np.array([float(self.problem.discount)])))
+        return CompiledScenarios(model, leaf, index)
 
     def _draws(self) -> Any:
         """The random source of one search: the planner's Generator in Python, a stream seeded by one draw of it

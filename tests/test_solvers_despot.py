@@ -150,3 +150,30 @@ def test_registered_and_simulates_an_episode():
                                    backend="python").solve(problem)
     history = pomdpkit.simulate(problem, planner, max_steps=5, seed=1)
     assert history.steps == 5 and math.isfinite(history.discounted_return)
+
+
+def test_compiled_tables_random_leaf_gives_the_same_tree(monkeypatch):
+    """The tables' own random rollout (``CompiledModel.random_leaf``) as the rollout lower bound's default policy:
+    the same tree as the engine's generic random rollout, array for array."""
+    import attrs
+
+    import pomdpkit.solvers.despot as despot
+    from pomdpkit.solvers.despot_tree import LEAF_ESTIMATE, LEAF_RANDOM
+
+    problem = Tiger()
+    solver = ARDESPOTSolver(seed=5, tree_queries=300, scenarios=200, depth=40, lower_bound="rollout",
+                            backend="numba")
+    fast = solver.solve(problem)
+    real = despot.compiled_model
+
+    def without_leaf(p):
+        model, shown = real(p)
+        return attrs.evolve(model, random_leaf=None), shown
+
+    monkeypatch.setattr(despot, "compiled_model", without_leaf)
+    slow = solver.solve(problem)
+    assert (fast.scenarios.leaf_kind, slow.scenarios.leaf_kind) == (LEAF_ESTIMATE, LEAF_RANDOM)
+    (a, info), (b, other) = fast.action_info(problem.initial_state()), slow.action_info(problem.initial_state())
+    assert a == b and info["actions"] == other["actions"]
+    for x, y in zip(_tree_arrays(fast), _tree_arrays(slow), strict=True):
+        np.testing.assert_array_equal(x, y)
