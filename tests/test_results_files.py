@@ -70,3 +70,16 @@ def test_readme_quotes_the_tradeoff_file(tradeoff):
 
 def _signed(formatted: str) -> str:
     return formatted if formatted.startswith("-") else "+" + formatted
+
+
+def test_readme_quotes_the_density_file_ttc_row():
+    """The density sweep at 1000 episodes is committed part-done (it resumes from the file); its TTC row on the
+    right turn is complete, and the README quotes its success rates."""
+    with gzip.open(ROOT / "benchmarks" / "results" / "density.jsonl.gz", "rt") as lines:
+        records = [json.loads(line) for line in lines]
+    ttc = [r for r in records if r["policy"] == "ttc" and r["turn"] == "right"]
+    assert len(ttc) == 9000 and not any(r["collision"] for r in ttc)
+    success = summarize(ttc, ("density",), ("success_rate",))
+    densities = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]
+    quoted = " / ".join(f"{success[(d,)]['success_rate'].value:.1f}".removesuffix(".0") for d in densities)
+    assert f"success {quoted} % at densities 0.1-0.9" in " ".join(README.split())
