@@ -14,6 +14,7 @@ from collections.abc import Callable
 from typing import Any
 
 import attrs
+import numpy as np
 
 from pomdpkit import POMDP
 from pomdpkit.compiled import CompiledLeaf, CompiledModel
@@ -49,6 +50,15 @@ def leaf_parts(rollout: Any) -> tuple[str, float, CompiledLeaf | None] | str:
     if kind == "random":
         return "random", 0.0, None
     return "the rollout has no compiled_leaf (a Python rollout cannot run inside the compiled search)"
+
+
+def model_leaf(kind: str, leaf: CompiledLeaf | None, model: CompiledModel,
+               discount: float) -> tuple[str, CompiledLeaf | None]:
+    """``(kind, leaf)`` with a random rollout ("random") replaced by the model's own ``random_leaf`` when it has one
+    (the same values, faster): kind "estimate" and its ``CompiledLeaf``; otherwise unchanged."""
+    if kind != "random" or model.random_leaf is None:
+        return kind, leaf
+    return "estimate", CompiledLeaf(model.random_leaf, (model.data, np.array([float(discount)])))
 
 
 def compiled_parts(solver: SearchParams, problem: POMDP) -> CompiledParts | str:

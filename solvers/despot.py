@@ -22,7 +22,7 @@ import numpy as np
 
 from pomdpkit import POMDP
 
-from .backend import compiled_model
+from .backend import compiled_model, model_leaf
 from .despot_bounds import check_lower, check_upper, resolve_bounds
 from .despot_scenarios import CompiledScenarios, PythonScenarios, default_leaf
 from .despot_tree import (
@@ -145,8 +145,10 @@ class DESPOTPlanner(OnlinePlanner):
                               for i in range(len(explicit.states))], np.int64)
         if isinstance(leaf, str):
             leaf = (LEAF_CONSTANT, 0.0, None, ())
-        elif leaf[0] == LEAF_RANDOM and model.random_leaf is not None:  # the model's own random rollout: same values
-            leaf = (LEAF_ESTIMATE, 0.0, model.random_leaf, (model.data, np.array([float(self.problem.discount)])))
+        elif leaf[0] == LEAF_RANDOM:  # the model's own random rollout where it has one: the same values
+            _, own = model_leaf("random", None, model, self.problem.discount)
+            if own is not None:
+                leaf = (LEAF_ESTIMATE, 0.0, own.estimate, own.data)
         return CompiledScenarios(model, leaf, index)
 
     def _draws(self) -> Any:

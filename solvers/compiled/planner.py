@@ -16,10 +16,10 @@ from typing import Any
 import numpy as np
 
 from pomdpkit import POMDP
-from pomdpkit.compiled import CompiledLeaf, CompiledModel
+from pomdpkit.compiled import CompiledModel
 from pomdpkit.compiled_random import seeded_stream, stream_from
 
-from ..backend import CompiledParts
+from ..backend import CompiledParts, model_leaf
 from ..export import TreeView
 from ..params import SearchParams
 from ..planner import OnlinePlanner
@@ -44,10 +44,7 @@ class CompiledPlanner(OnlinePlanner):
         self.parts, self.model = parts, parts.model
         self.shape = shape = solver.shape()
         self._select, self._select_params = shape.criterion.kernel()
-        leaf, kind = parts.leaf, parts.kind
-        if kind == "random" and self.model.random_leaf is not None:  # the model's own random rollout: same values
-            discount = np.array([float(problem.discount)])
-            leaf, kind = CompiledLeaf(self.model.random_leaf, (self.model.data, discount)), "estimate"
+        kind, leaf = model_leaf(parts.kind, parts.leaf, self.model, problem.discount)
         self._estimate, self._leaf_data = (leaf.estimate, leaf.data) if leaf is not None else (engine.no_estimate, ())
         self._config = engine.config(
             solver.depth, float(problem.discount), len(self.model.actions), k_o=float(shape.k_observation),
