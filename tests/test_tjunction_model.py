@@ -73,6 +73,27 @@ def test_path_pose_kernel_matches_the_geometry():
             assert K.path_pose(p._model_vector, s) == pytest.approx((float(x), float(y), float(theta)), abs=1e-12)
 
 
+@given(st.sampled_from(["left", "right"]), st.floats(-2.0, 60.0), st.lists(st.floats(0.0, 5.0), max_size=30),
+       st.integers(0, 40))
+@settings(max_examples=200, deadline=None)
+def test_the_forward_walk_along_the_path_finds_what_bisection_finds(turn, first, steps, behind):
+    """``path_frame_from`` (``path_obstacle``'s 1 m steps) gives exactly ``path_frame``'s values from any vertex
+    at or before s, walking on as s grows: the same segment, so the same numbers."""
+    model = PROBLEMS[turn]._model_vector
+    vertex = max(K.path_vertex(model, first) - behind, 0)  # any vertex at or before the first arc length
+    for s in np.cumsum([first, *steps]):
+        x, y, sin_theta, cos_theta, vertex = K.path_frame_from(model, s, vertex)
+        assert (x, y, sin_theta, cos_theta) == K.path_frame(model, s)
+        assert vertex == K.path_vertex(model, s)
+
+
+def test_the_forward_walk_agrees_at_the_vertices_and_beyond_the_ends():
+    for p in PROBLEMS.values():
+        model = p._model_vector
+        for s in [*p.path.s, -1.0, p.path.length + 1.0]:
+            assert K.path_frame_from(model, s, 0)[:4] == K.path_frame(model, s)
+
+
 @pytest.mark.parametrize("s, v, a, expected", [
     (10.0, 0.0, 2.0, (10.0625, 0.5)),  # s + v dt + a dt^2 / 2
     (10.0, 4.0, -4.0, (10.875, 3.0)),

@@ -13,19 +13,8 @@ kernel on this file only: after editing ``pomdpkit/compiled_random.py``, ``visib
 or ``reaction_kernel.py`` (inlined here), delete this package's ``__pycache__/*.nbi`` and ``*.nbc``; after editing
 this file, delete those of ``policies/`` too (they inline these).
 
-Each call's overhead grows with its number of array arguments, so a problem's constants travel as ONE float
-vector, the *model* (built by :func:`pack_model`):
-
-- ``[0, N_PARAMS)``: the scalars indexed below (``DT``, ``MAX_SPEED``, ...);
-- ``[THRESHOLDS, +2)``: per current mode, the normal draw below which the next mode is CV;
-- ``[CV_PROBABILITY, +2)``: per current mode, the probability that the next is CV (Phi of the threshold);
-- ``[DYNAMICS, +144)``: (2, 2, 6, 6): per mode (CV, CA) the transition matrix F and the noise factor S (S S^T = Q),
-  both block-diagonal per axis (checked): the transition sums the 36 terms of the two 3 x 3 blocks;
-- ``[NOISE_COLUMNS, +12)``: (2, 6): per mode, 1 where a column of S is not zero (its normal is drawn), else 0;
-- ``[SIGHT, +SIGHT_SIZE)``: what the ego sees past the buildings (``visibility.sight_block``);
-- ``[REACTION, +N_REACTION)``: the drivers' reaction to the ego and its braking cost (``reaction_kernel.py``);
-- ``[PATH, end)``: (k, 6): the ego path's vertices, rows [s, x, y, heading of the segment starting there, its sin,
-  its cos] (sin and cos by ``math``, as numba computes them: a lookup saves ~45 ns per step of a rollout).
+The model's constants travel as ONE float vector, the *model* (``model_vector.py``: its layout and
+:func:`pack_model`, re-exported here).
 """
 
 from __future__ import annotations
@@ -34,7 +23,6 @@ import math
 
 import numpy as np
 from numba import njit
-from scipy.special import ndtr
 
 from pomdpkit.compiled_random import (
     load_words,
@@ -45,10 +33,34 @@ from pomdpkit.compiled_random import (
     uniform_of,
 )
 
-from ..reward import ACCELERATIONS
-from ..visibility import SIGHT_BUILDINGS, SIGHT_SIZE, car_seen
+from ..visibility import SIGHT_BUILDINGS, car_seen
 from .footprint_kernels import hits_ego
-from .reaction_kernel import N_REACTION, R_ON, pack_reaction, react
+from .model_vector import (  # noqa: F401 (the layout and pack_model, re-exported)
+    ACCELERATION_VALUES,
+    ACTION_COSTS,
+    CAR_HALF_LENGTH,
+    COLLISION_REWARD,
+    CV_PROBABILITY,
+    DISCOUNT,
+    DT,
+    DYNAMICS,
+    GOAL_REWARD,
+    HIT_HALF_LENGTH,
+    HIT_HALF_WIDTH,
+    MAX_SPEED,
+    N_PARAMS,
+    NOISE_COLUMNS,
+    PATH,
+    PATH_LENGTH,
+    REACTION,
+    SENSOR_RANGE,
+    SIGHT,
+    SIGMA_POSITION,
+    SIGMA_SPEED,
+    THRESHOLDS,
+    pack_model,
+)
+from .reaction_kernel import R_ON, react
 from .sampling import sample_state, sample_state_into, sample_states  # noqa: F401 (the belief's, re-exported)
 from .state import (
     CAR_FIELDS,
@@ -66,48 +78,6 @@ from .state import (
     TIME,
     TRANSITION_NOISE,
 )
-
-# --- the model vector ---------------------------------------------------------------------------------------
-DT, MAX_SPEED, CAR_HALF_LENGTH, HIT_HALF_LENGTH, HIT_HALF_WIDTH = 0, 1, 2, 3, 4
-SIGMA_POSITION, SIGMA_SPEED, SENSOR_RANGE, COLLISION_REWARD, GOAL_REWARD, PATH_LENGTH, DISCOUNT = 5, 6, 7, 8, 9, 10, 11
-ACTION_COSTS = 12  # four entries, in the order of ACCELERATIONS
-ACCELERATION_VALUES = 16  # four entries: ACCELERATIONS
-N_PARAMS = 20
-THRESHOLDS = N_PARAMS
-CV_PROBABILITY = THRESHOLDS + 2
-DYNAMICS = CV_PROBABILITY + 2
-NOISE_COLUMNS = DYNAMICS + 2 * 2 * 6 * 6
-SIGHT = NOISE_COLUMNS + 2 * 6
-REACTION = SIGHT + SIGHT_SIZE
-PATH = REACTION + N_REACTION
-
-
-def pack_model(problem) -> np.ndarray:
-    """The model vector of a ``TJunction`` (layout in the module docstring)."""
-    g, reward, path = problem.geometry, problem.reward_model, problem.path
-    p = np.zeros(N_PARAMS)
-    p[DT], p[MAX_SPEED], p[PATH_LENGTH], p[DISCOUNT] = problem.dt, problem.max_speed, path.length, problem.discount
-    p[CAR_HALF_LENGTH] = g.car_length / 2
-    p[HIT_HALF_LENGTH] = g.car_length / 2 + problem.collision_margin / 2
-    p[HIT_HALF_WIDTH] = g.car_width / 2 + problem.collision_margin / 2
-    p[SIGMA_POSITION], p[SIGMA_SPEED] = problem.sensor.sigma_position, problem.sensor.sigma_speed
-    p[SENSOR_RANGE] = problem.sensor.sensor_range
-    p[COLLISION_REWARD], p[GOAL_REWARD] = reward.collision, reward.goal
-    for k, a in enumerate(ACCELERATIONS):
-        p[ACTION_COSTS + k] = reward.action_costs[a]
-        p[ACCELERATION_VALUES + k] = a
-    F, S, thresholds = problem.motion_arrays
-    for name, matrix in (("F", F), ("S", S)):
-        if np.any(matrix[:, :3, 3:]) or np.any(matrix[:, 3:, :3]):
-            raise ValueError(f"the compiled kernels need the motion model's {name} block-diagonal per axis (x and y "
-                             "independent, as MotionModel builds them); got coupled axes")
-    dynamics = np.stack([F, S], axis=1)
-    headings = np.append(path.headings, path.headings[-1])
-    table = np.column_stack([path.s, path.points, headings, [math.sin(h) for h in headings],
-                             [math.cos(h) for h in headings]])
-    used = np.any(S != 0.0, axis=1).astype(float)  # (2, 6): the columns of each mode's S that are not zero
-    return np.concatenate([p, thresholds, ndtr(thresholds), dynamics.reshape(-1), used.reshape(-1), problem.sight,
-                           pack_reaction(problem), table.reshape(-1)])
 
 
 @njit(cache=True, inline="always")
@@ -142,6 +112,24 @@ def _path_segment(model, s):
 
 
 @njit(cache=True, inline="always")
+def _path_segment_from(model, s, lo):
+    """:func:`_path_segment` found by walking forward from vertex ``lo`` (a vertex index whose arc length is at
+    most ``s``, or 0), not by bisection: (row, fraction, the segment's vertex index). The same segment (the last
+    vertex at or before s) for the same s, so the same values; cheaper when s grows in short steps from the last
+    lookup (``path_obstacle``'s 1 m steps: 0-3 vertices a step, where bisection costs ~20 ns of mispredictions)."""
+    k = (model.shape[0] - PATH) // 6
+    if s <= model[PATH]:
+        return PATH, 0.0, 0
+    last = PATH + 6 * (k - 1)
+    if s >= model[last]:
+        return last - 6, 1.0, k - 2
+    while model[PATH + 6 * (lo + 1)] <= s:
+        lo += 1
+    a = PATH + 6 * lo
+    return a, (s - model[a]) / (model[a + 6] - model[a]), lo
+
+
+@njit(cache=True, inline="always")
 def _path_point(model, a, f):
     """(x, y) a fraction ``f`` along the segment starting at row offset ``a``; at f = 1 (beyond the end, or a
     hair before a vertex by rounding) the vertex itself, as the geometry returns it."""
@@ -156,6 +144,21 @@ def path_frame(model, s):
     a, f = _path_segment(model, s)
     x, y = _path_point(model, a, f)
     return x, y, model[a + 4], model[a + 5]
+
+
+@njit(cache=True, inline="always")
+def path_vertex(model, s):
+    """The index of the path vertex starting the segment that holds arc length ``s`` (by bisection)."""
+    return (_path_segment(model, s)[0] - PATH) // 6
+
+
+@njit(cache=True, inline="always")
+def path_frame_from(model, s, lo):
+    """:func:`path_frame` at arc length ``s``, walking forward from path vertex ``lo`` (at or before s, or 0):
+    (x, y, sin theta, cos theta, the vertex starting s's segment, to walk on from)."""
+    a, f, lo = _path_segment_from(model, s, lo)
+    x, y = _path_point(model, a, f)
+    return x, y, model[a + 4], model[a + 5], lo
 
 
 @njit(cache=True, inline="always")

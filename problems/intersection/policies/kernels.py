@@ -2,13 +2,11 @@
 actions on a state vector, as rollouts and as the compiled search's leaf estimators.
 
 These are the rules of ``baselines.py`` and ``rollouts.py`` on planner states, stepped by the model kernels
-(``planning/kernels.py``: the state layout, the *model* vector, the transition and the noise draws). Each rule's
-constants travel as a second small float vector: the TTC rule's *policy* (:func:`pack_policy`) and the yielding
-rule's (:func:`pack_yielding`).
-
-numba's disk cache keys each kernel on its own file only, and these kernels compile the model kernels they call
-into themselves: after editing ``planning/kernels.py`` (or ``pomdpkit/compiled_random.py``), delete this
-package's ``__pycache__/*.nbi`` and ``*.nbc`` too, or these kernels keep the old model.
+(``planning/kernels.py``, the *model* vector of ``planning/model_vector.py``). Each rule's constants travel as a
+second small float vector: the TTC rule's *policy* (:func:`pack_policy`) and the yielding rule's
+(:func:`pack_yielding`). numba's disk cache keys each kernel on its own file only, and these inline the model
+kernels: after editing ``planning/`` (or ``pomdpkit/compiled_random.py``), delete this package's
+``__pycache__/*.nbi`` and ``*.nbc`` too, or these kernels keep the old model.
 """
 
 from __future__ import annotations
@@ -33,7 +31,8 @@ from ..planning.kernels import (
     SENSOR_RANGE,
     advance_ego,
     path_frame,
-    path_pose,
+    path_frame_from,
+    path_vertex,
     reacts,
     transition_into,
     transition_words,
@@ -125,9 +124,11 @@ def _step(state, t, action, noise, words, drawn, reactive, model, nxt):
     return transition_words(state, action, s0, s1, s2, s3, model, nxt, reactive)
 
 
-# The rollouts step from ``here`` into ``there`` and copy it back, rather than swap the two names each step: a
-# swap counts four references in and out (numba's atomic reference counts measured ~20 % of a decision), a copy of
-# the ~50 floats costs a few ns; two steps a pass without a copy would compile each step twice (3x the compile time).
+# The rollouts step from ``here`` into ``there`` and copy it back, rather than swap the two names each step (a copy
+# of ~50 floats costs a few ns; two steps a pass would compile each step twice). Each rollout loop is compiled on its
+# own without reference counting (``_nrt=False``, the ``*_loop`` kernels, one per literal pair (drawn, reactive)),
+# on two buffers its caller allocates: inlined into a counting function, numba counted the arrays its pieces pass
+# around at every step (perf: ~15 % of a courteous decision in dense traffic).
 @njit(cache=True, inline="always")
 def _copy(source, target):
     for j in range(source.shape[0]):
@@ -135,10 +136,18 @@ def _copy(source, target):
 
 
 @njit(cache=True, inline="always")
-def _ttc_return(state, depth, noise, stream, drawn, reactive, model, policy):
-    """:func:`ttc_rollout` with each step's noise from ``noise`` or, ``drawn``, from ``stream`` as it is read."""
+def _buffers(state):
+    """Two state buffers for a rollout loop, in one allocation."""
+    buffers = np.empty((2, state.shape[0]))
+    return buffers[0], buffers[1]
+
+
+@njit(cache=True, inline="always")
+def _ttc_return(state, depth, noise, stream, drawn, reactive, model, policy, here, there):
+    """:func:`ttc_rollout` with each step's noise from ``noise`` or, ``drawn``, from ``stream`` as it is read,
+    stepping between the buffers ``here`` and ``there`` (no allocation)."""
     total, weight = 0.0, 1.0
-    here, there = state.copy(), np.empty_like(state)  # two buffers: no allocation per step
+    _copy(state, here)
     s0, s1, s2, s3 = load_words(stream)  # the stream in registers over the steps, stored back at the end
     frame = NO_FRAME  # the path's frame at the ego's arc length, once searched: a waiting ego needs it each step
     for t in range(depth):
@@ -162,7 +171,23 @@ def ttc_rollout(state, depth, noise, model, policy):
     """Discounted return of the TTC rule from ``state`` for at most ``depth`` steps or until terminal;
     ``noise`` (depth, n, TRANSITION_NOISE) holds each step's noise (``state.py``; from :func:`draw_noise`, the mode
     column is -inf or +inf)."""
-    return _ttc_return(state, depth, noise, np.zeros(4, np.uint64), False, True, model, policy)
+    here, there = _buffers(state)
+    return _ttc_loop(state, depth, noise, np.zeros(4, np.uint64), model, policy, here, there)
+
+
+@njit(cache=True, _nrt=False)
+def _ttc_loop(state, depth, noise, stream, model, policy, here, there):
+    return _ttc_return(state, depth, noise, stream, False, True, model, policy, here, there)
+
+
+@njit(cache=True, _nrt=False)
+def _ttc_drawn_loop(state, depth, stream, model, policy, here, there):
+    return _ttc_return(state, depth, _NO_NOISE, stream, True, True, model, policy, here, there)
+
+
+@njit(cache=True, _nrt=False)
+def _ttc_drawn_ignoring_loop(state, depth, stream, model, policy, here, there):
+    return _ttc_return(state, depth, _NO_NOISE, stream, True, False, model, policy, here, there)
 
 
 # --- the yielding rollout: gap acceptance at the stop line, IDM car-following on the path ahead -----------------
@@ -211,7 +236,7 @@ def _conflicting_ttc_at(state, model, lanes, ego_x, sin_theta):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def path_obstacle(state, model, policy):
     """(gap, speed): arc length (m) from the ego's front bumper to the first point of its path ahead (within the
     lookahead, 1 m steps) that lies within ``clearance`` of a car's centre line, and that car's speed along the
@@ -219,7 +244,8 @@ def path_obstacle(state, model, policy):
     n = (state.shape[0] - HEADER) // CAR_FIELDS
     s_front, lookahead, clearance = state[EGO_S], policy[Y_LOOKAHEAD], policy[Y_CLEARANCE]
     half = model[CAR_HALF_LENGTH]
-    fx, fy, _ = path_pose(model, s_front)
+    start = path_vertex(model, s_front)  # the 1 m steps along the path below walk on from here
+    fx, fy, _, _, _ = path_frame_from(model, s_front, start)
     best_gap, best_speed = np.inf, 0.0
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
@@ -228,9 +254,9 @@ def path_obstacle(state, model, policy):
             continue
         speed = math.sqrt(vx * vx + vy * vy)
         ux, uy = (vx / speed, vy / speed) if speed > 0.1 else (1.0, 0.0)  # a stopped car lies along its lane
-        k = 0.0
+        k, vertex = 0.0, start
         while k <= lookahead and k < best_gap:
-            px, py, sin_theta, cos_theta = path_frame(model, s_front + k)
+            px, py, sin_theta, cos_theta, vertex = path_frame_from(model, s_front + k, vertex)
             along = min(max((px - x) * ux + (py - y) * uy, -half), half)
             if (px - x - along * ux) ** 2 + (py - y - along * uy) ** 2 < clearance * clearance:
                 best_gap = k
@@ -284,10 +310,11 @@ def free_road_tail(s, v, weight, model, policy):
 
 
 @njit(cache=True, inline="always")
-def _yielding_return(state, depth, noise, stream, drawn, reactive, model, policy):
-    """:func:`yielding_rollout` with each step's noise from ``noise`` or, ``drawn``, from ``stream``."""
+def _yielding_return(state, depth, noise, stream, drawn, reactive, model, policy, here, there):
+    """:func:`yielding_rollout` with each step's noise from ``noise`` or, ``drawn``, from ``stream``, stepping
+    between the buffers ``here`` and ``there``."""
     total, weight = 0.0, 1.0
-    here, there = state.copy(), np.empty_like(state)
+    _copy(state, here)
     s0, s1, s2, s3 = load_words(stream)  # the stream in registers over the steps, stored back at the end
     for t in range(depth):
         if here[STATUS] != RUNNING:
@@ -308,7 +335,23 @@ def yielding_rollout(state, depth, noise, model, policy):
     """Discounted return of the yielding rule from ``state`` for at most ``depth`` steps or until terminal, plus
     (when the policy's tail flag is set and the ego is still running) the free-road tail beyond; ``noise``
     (depth, n, TRANSITION_NOISE)."""
-    return _yielding_return(state, depth, noise, np.zeros(4, np.uint64), False, True, model, policy)
+    here, there = _buffers(state)
+    return _yielding_loop(state, depth, noise, np.zeros(4, np.uint64), model, policy, here, there)
+
+
+@njit(cache=True, _nrt=False)
+def _yielding_loop(state, depth, noise, stream, model, policy, here, there):
+    return _yielding_return(state, depth, noise, stream, False, True, model, policy, here, there)
+
+
+@njit(cache=True, _nrt=False)
+def _yielding_drawn_loop(state, depth, stream, model, policy, here, there):
+    return _yielding_return(state, depth, _NO_NOISE, stream, True, True, model, policy, here, there)
+
+
+@njit(cache=True, _nrt=False)
+def _yielding_drawn_ignoring_loop(state, depth, stream, model, policy, here, there):
+    return _yielding_return(state, depth, _NO_NOISE, stream, True, False, model, policy, here, there)
 
 
 @njit(cache=True)
@@ -316,14 +359,16 @@ def ttc_leaf(state, depth, stream, data):
     """``CompiledLeaf.estimate`` of the TTC rollout; ``data`` = (model vector, policy vector). Its noise is
     drawn from the search's ``stream`` as the steps read it (:func:`~..planning.kernels.transition_drawn`): the
     numbers of ``draw_noise``, and none after the rollout ends."""
-    return _ttc_return(state, depth, _NO_NOISE, stream, True, True, data[0], data[1])
+    here, there = _buffers(state)
+    return _ttc_drawn_loop(state, depth, stream, data[0], data[1], here, there)
 
 
 @njit(cache=True)
 def ttc_leaf_ignoring(state, depth, stream, data):
     """:func:`ttc_leaf` for a model whose drivers ignore the ego (its reaction block off): the same numbers,
     compiled without the reaction (:func:`leaf_kernel` picks it)."""
-    return _ttc_return(state, depth, _NO_NOISE, stream, True, False, data[0], data[1])
+    here, there = _buffers(state)
+    return _ttc_drawn_ignoring_loop(state, depth, stream, data[0], data[1], here, there)
 
 
 @njit(cache=True)
@@ -331,14 +376,16 @@ def yielding_leaf(state, depth, stream, data):
     """``CompiledLeaf.estimate`` of the yielding rollout for min(depth, rollout steps) steps plus its tail;
     ``data`` = (model vector, yielding vector, [rollout steps])."""
     steps = min(depth, int(data[2][0]))
-    return _yielding_return(state, steps, _NO_NOISE, stream, True, True, data[0], data[1])
+    here, there = _buffers(state)
+    return _yielding_drawn_loop(state, steps, stream, data[0], data[1], here, there)
 
 
 @njit(cache=True)
 def yielding_leaf_ignoring(state, depth, stream, data):
     """:func:`yielding_leaf` for a model whose drivers ignore the ego, compiled without the reaction."""
     steps = min(depth, int(data[2][0]))
-    return _yielding_return(state, steps, _NO_NOISE, stream, True, False, data[0], data[1])
+    here, there = _buffers(state)
+    return _yielding_drawn_ignoring_loop(state, steps, stream, data[0], data[1], here, there)
 
 
 def leaf_kernel(kind: str, model: np.ndarray):
