@@ -127,6 +127,7 @@ def workload(args):
         experiment = EXPERIMENTS[args.experiment]
         config = experiment_config(experiment, 0, {})
         tasks = plan_tasks([pick_cell(experiment, args.cell)], 1000, 0, seed_by=experiment.seed_by)
+        # the warm-up call (k = -1) runs the last task, so that the profile starts with the cell's first episode
         return (lambda k: run_task(config, tasks[k % len(tasks)]),
                 f"SUMO episodes of {args.experiment} {args.cell}")
     import pomdpkit
@@ -156,7 +157,7 @@ def main() -> int:
     parser.add_argument("--listing", default=None, help="write the annotated function's disassembly to this file")
     args = parser.parse_args()
     work, label = workload(args)
-    work(0)  # compile or load every kernel before the map is written
+    work(-1)  # compile or load every kernel before the map is written
     functions = jit_functions()
     write_perf_map(functions)
     data = tempfile.mktemp(suffix=".perf")
