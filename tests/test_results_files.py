@@ -72,14 +72,31 @@ def _signed(formatted: str) -> str:
     return formatted if formatted.startswith("-") else "+" + formatted
 
 
-def test_readme_quotes_the_density_file_ttc_row():
+@pytest.fixture(scope="module")
+def density() -> list[dict]:
+    with gzip.open(ROOT / "benchmarks" / "results" / "density.jsonl.gz", "rt") as lines:
+        return [json.loads(line) for line in lines]
+
+
+def _success_rates(records: list[dict], densities: list[float]) -> str:
+    success = summarize(records, ("density",), ("success_rate",))
+    return " / ".join(f"{success[(d,)]['success_rate'].value:.1f}".removesuffix(".0") for d in densities)
+
+
+def test_readme_quotes_the_density_file_pomcp_row(density):
+    """The paper's POMCP-DPW row on the right turn: the README quotes the success rates of its complete points."""
+    pomcp = [r for r in density if r["policy"] == "pomcp" and r["turn"] == "right"]
+    per_point = Counter(r["density"] for r in pomcp)
+    complete = sorted(d for d, n in per_point.items() if n == 1000)
+    assert complete and not any(r["collision"] for r in pomcp)
+    quoted = f"success {_success_rates(pomcp, complete)} % at densities {complete[0]}-{complete[-1]}"
+    assert quoted in " ".join(README.split())
+
+
+def test_readme_quotes_the_density_file_ttc_row(density):
     """The density sweep at 1000 episodes is committed part-done (it resumes from the file); its TTC row on the
     right turn is complete, and the README quotes its success rates."""
-    with gzip.open(ROOT / "benchmarks" / "results" / "density.jsonl.gz", "rt") as lines:
-        records = [json.loads(line) for line in lines]
-    ttc = [r for r in records if r["policy"] == "ttc" and r["turn"] == "right"]
+    ttc = [r for r in density if r["policy"] == "ttc" and r["turn"] == "right"]
     assert len(ttc) == 9000 and not any(r["collision"] for r in ttc)
-    success = summarize(ttc, ("density",), ("success_rate",))
     densities = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]
-    quoted = " / ".join(f"{success[(d,)]['success_rate'].value:.1f}".removesuffix(".0") for d in densities)
-    assert f"success {quoted} % at densities 0.1-0.9" in " ".join(README.split())
+    assert f"success {_success_rates(ttc, densities)} % at densities 0.1-0.9" in " ".join(README.split())
