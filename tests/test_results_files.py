@@ -83,13 +83,15 @@ def _success_rates(records: list[dict], densities: list[float]) -> str:
     return " / ".join(f"{success[(d,)]['success_rate'].value:.1f}".removesuffix(".0") for d in densities)
 
 
-def test_readme_quotes_the_density_file_pomcp_row(density):
-    """The paper's POMCP-DPW row on the right turn: the README quotes the success rates of its complete points."""
-    pomcp = [r for r in density if r["policy"] == "pomcp" and r["turn"] == "right"]
-    per_point = Counter(r["density"] for r in pomcp)
+@pytest.mark.parametrize("policy", ["pomcp", "pomcp-improved"])
+def test_readme_quotes_the_density_file_planner_rows(density, policy):
+    """The paper's POMCP-DPW row and the improved planner's on the right turn: no collision, and the README quotes
+    the success rates of their complete points."""
+    row = [r for r in density if r["policy"] == policy and r["turn"] == "right"]
+    per_point = Counter(r["density"] for r in row)
     complete = sorted(d for d, n in per_point.items() if n == 1000)
-    assert complete and not any(r["collision"] for r in pomcp)
-    quoted = f"success {_success_rates(pomcp, complete)} % at densities {complete[0]}-{complete[-1]}"
+    assert complete and not any(r["collision"] for r in row)
+    quoted = f"success {_success_rates(row, complete)} % at densities {complete[0]}-{complete[-1]}"
     assert quoted in " ".join(README.split())
 
 
