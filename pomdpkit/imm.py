@@ -159,10 +159,14 @@ class IMMState:
                         np.concatenate([self.covariances, other.covariances]),
                         np.concatenate([self.mode_probabilities, other.mode_probabilities]))
 
+    def combined_mean(self) -> np.ndarray:
+        """The mean of :meth:`combined` alone, (n, d)."""
+        return np.einsum("nm,nmd->nd", self.mode_probabilities, self.means)
+
     def combined(self) -> tuple[np.ndarray, np.ndarray]:
         """The moment-matched single Gaussian per track: mean (n, d) and covariance (n, d, d)."""
         mu = self.mode_probabilities
-        mean = np.einsum("nm,nmd->nd", mu, self.means)
+        mean = self.combined_mean()
         spread = self.means - mean[:, None, :]
         cov = np.einsum("nm,nmde->nde", mu, self.covariances + spread[..., :, None] * spread[..., None, :])
         return mean, 0.5 * (cov + _transpose(cov))
@@ -184,6 +188,10 @@ class IMM:
 
     filters: tuple = attrs.field(converter=tuple, validator=attrs.validators.min_len(1))
     switching: np.ndarray = attrs.field(converter=_switching_matrix)
+    backend: str = attrs.field(default="numba", validator=attrs.validators.in_(("numba", "numpy")))
+    """"numba": the compiled cycle of ``imm_kernels.py`` (the same equations, equal to rounding); "numpy": the
+    vectorised numpy below, the readable definition and the tests' reference."""
+    _stacked: tuple = attrs.field(init=False, repr=False)
 
     def __attrs_post_init__(self):
         d = self.filters[0].state_dim
@@ -191,6 +199,11 @@ class IMM:
             raise ValueError("all IMM models must share one state vector; pad the smaller models with zeros")
         if self.switching.shape[0] != len(self.filters):
             raise ValueError(f"{len(self.filters)} models but a {self.switching.shape} switching matrix")
+        if any(f.measurement_dim != self.filters[0].measurement_dim for f in self.filters):
+            raise ValueError("all IMM models must measure the same vector (one H row count)")
+        stacked = tuple(np.ascontiguousarray(np.stack([getattr(f, key) for f in self.filters]))
+                        for key in ("F", "Q", "H", "R"))
+        object.__setattr__(self, "_stacked", stacked)
 
     @property
     def n_models(self) -> int:
@@ -213,6 +226,12 @@ class IMM:
 
     def predict(self, state: IMMState) -> IMMState:
         """Mixing followed by each model's prediction; mode probabilities propagate as ``p.T @ mu``."""
+        if self.backend == "numba" and state.n_tracks:
+            from . import imm_kernels  # here, not at import: the core imports numba only when it compiles
+
+            F, Q, _, _ = self._stacked
+            return IMMState(*imm_kernels.imm_predict(state.means, state.covariances, state.mode_probabilities,
+                                                     self.switching, F, Q))
         mixed_mean, mixed_cov, predicted = self.mix(state)
         means = np.empty_like(mixed_mean)
         covs = np.empty_like(mixed_cov)
@@ -228,6 +247,17 @@ class IMM:
         expected = (predicted.n_tracks, self.filters[0].measurement_dim)
         if z.shape != expected:
             raise ValueError(f"need one measurement per track, shape {expected}, got {z.shape}")
+        if self.backend == "numba" and predicted.n_tracks:
+            from . import imm_kernels
+
+            _, _, H, own_R = self._stacked
+            # R as (tracks or 1, models or 1, m, m): the kernel reads index 0 of an axis of length 1
+            R_all = own_R[None] if R is None else np.asarray(R, dtype=float)
+            R_all = R_all[:, None] if R_all.ndim == 3 else (R_all[None, None] if R_all.ndim == 2 else R_all)
+            ok, means, covs, mu, score = imm_kernels.imm_update(
+                predicted.means, predicted.covariances, predicted.mode_probabilities, z, R_all, H)
+            if ok:
+                return IMMState(means, covs, mu), score
         means = np.empty_like(predicted.means)
         covs = np.empty_like(predicted.covariances)
         log_lik = np.empty_like(predicted.mode_probabilities)

@@ -1,5 +1,6 @@
 """The core Kalman/IMM tracker against a plain textbook implementation, plus its invariants."""
 
+import attrs
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -193,3 +194,52 @@ def test_covariances_stay_symmetric_positive_definite_and_mode_probabilities_sum
         assert np.all(state.mode_probabilities >= 0.0)
         _, combined = state.combined()
         assert np.linalg.eigvalsh(combined).min() > 0.0
+
+
+def _both_backends(imm):
+    return imm, attrs.evolve(imm, backend="numpy")
+
+
+def _assert_close_tracks(state, reference):
+    for field in ("means", "covariances", "mode_probabilities"):
+        np.testing.assert_allclose(getattr(state, field), getattr(reference, field), rtol=1e-9, atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(random_imm_problem(), st.integers(1, 5), st.integers(1, 8), st.sampled_from(["own", "shared", "per track"]))
+def test_compiled_and_numpy_cycles_agree_to_rounding(problem, n, steps, noise):
+    """The compiled IMM (the default) and the numpy one step the same tracks to the same numbers, within 1e-9
+    relative (they differ in how they sum and solve only), with the filters' own R or an override of either shape."""
+    compiled, numpy_imm = _both_backends(problem[0])
+    _, rng, d, m = problem
+    A = rng.normal(size=(n, d, d))
+    state = IMMState.from_gaussian(rng.normal(size=(n, d)), A @ np.swapaxes(A, 1, 2) + 0.1 * np.eye(d),
+                                   rng.dirichlet(np.ones(compiled.n_models), size=n))
+    C = rng.normal(size=(n, m, m))
+    R = {"own": None, "shared": C[0] @ C[0].T + 0.01 * np.eye(m),
+         "per track": C @ np.swapaxes(C, 1, 2) + 0.01 * np.eye(m)}[noise]
+    for _ in range(steps):
+        z = rng.normal(scale=3.0, size=(n, m))
+        predicted, reference = compiled.predict(state), numpy_imm.predict(state)
+        _assert_close_tracks(predicted, reference)
+        (updated, score), (ref_updated, ref_score) = (compiled.update_and_score(reference, z, R),
+                                                      numpy_imm.update_and_score(reference, z, R))
+        _assert_close_tracks(updated, ref_updated)
+        np.testing.assert_allclose(score, ref_score, rtol=1e-9, atol=1e-9)
+        state = ref_updated
+
+
+def test_compiled_update_falls_back_to_numpy_where_the_innovation_covariance_is_singular():
+    """R = 0 with a state known exactly makes S singular: the compiled path hands over to numpy's, which raises
+    as numpy does, rather than returning numbers from a failed factorisation."""
+    kf = KalmanFilter(np.eye(2), np.zeros((2, 2)), np.eye(2), np.zeros((2, 2)))
+    state = IMMState.from_gaussian(np.zeros((1, 2)), np.zeros((1, 2, 2)), [1.0])
+    compiled, numpy_imm = _both_backends(IMM([kf], [[1.0]]))
+    for imm in (compiled, numpy_imm):
+        with pytest.raises(np.linalg.LinAlgError):
+            imm.update(state, np.zeros((1, 2)))
+
+
+def test_the_backend_is_checked():
+    with pytest.raises(ValueError, match="backend"):
+        attrs.evolve(intersection_like_imm(), backend="jax")

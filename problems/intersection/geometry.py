@@ -50,7 +50,11 @@ class Path:
 
     def pose(self, s):
         """Position and heading at arc length ``s`` (scalar or array): returns (x, y, theta)."""
-        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        # a scalar is clipped in Python: np.clip's dispatch costs more than the interpolation (a policy asks each step)
+        if np.ndim(s) == 0:
+            s = min(max(float(s), 0.0), self.length)
+        else:
+            s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
         x = np.interp(s, self.s, self.points[:, 0])
         y = np.interp(s, self.s, self.points[:, 1])
         i = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.headings) - 1)

@@ -78,7 +78,7 @@ class TJunctionBelief(Distribution):
 
     def mean(self) -> np.ndarray:
         """The moment-matched mean physical state of each car, (n, 6): [x, vx, ax, y, vy, ay]."""
-        return self.tracks.combined()[0]
+        return self.tracks.combined_mean()
 
     def mean_state(self) -> TJunctionState:
         """The state whose cars sit at their combined means, each in its most probable mode."""

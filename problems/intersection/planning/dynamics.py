@@ -113,13 +113,17 @@ class SensorModel:
         """Observation rows ``[z_x, z_y, theta, z_v]`` (n, 4) -> Kalman measurements ``[z_x, z_y, z_vx, z_vy]``
         (n, 4) and their covariances (n, 4, 4) (see the module docstring)."""
         cars = np.asarray(cars, dtype=float).reshape(-1, 4)
-        u = np.column_stack([np.sin(cars[:, 2]), np.cos(cars[:, 2])])
-        across = np.column_stack([u[:, 1], -u[:, 0]])
-        z = np.column_stack([cars[:, 0], cars[:, 1], cars[:, 3:4] * u])
+        sin, cos = np.sin(cars[:, 2]), np.cos(cars[:, 2])  # u = (sin, cos) along the heading, (cos, -sin) across
+        z = np.empty((len(cars), 4))
+        z[:, :2], z[:, 2], z[:, 3] = cars[:, :2], cars[:, 3] * sin, cars[:, 3] * cos
         R = np.zeros((len(cars), 4, 4))
         R[:, 0, 0] = R[:, 1, 1] = max(self.sigma_position, 1e-6) ** 2
-        R[:, 2:, 2:] = (max(self.sigma_speed, 1e-6) ** 2 * u[:, :, None] * u[:, None, :]
-                        + self.sigma_cross**2 * across[:, :, None] * across[:, None, :])
+        along, cross = max(self.sigma_speed, 1e-6) ** 2, self.sigma_cross**2
+        # along^2 u u^T + cross^2 w w^T, element by element in that order (w = (cos, -sin))
+        R[:, 2, 2] = along * sin * sin + cross * cos * cos
+        R[:, 2, 3] = along * sin * cos + cross * cos * -sin
+        R[:, 3, 2] = along * cos * sin + cross * -sin * cos
+        R[:, 3, 3] = along * cos * cos + cross * -sin * -sin
         return z, R
 
 
