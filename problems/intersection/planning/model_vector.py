@@ -2,7 +2,7 @@
 model and of its rollout policies takes (``kernels.py``, ``search_kernels.py``, ``policies/kernels.py``; a call's
 overhead grows with its number of array arguments). Built by :func:`pack_model`; its layout:
 
-- ``[0, N_PARAMS)``: the scalars indexed below (``DT``, ``MAX_SPEED``, ...);
+- ``[0, N_PARAMS)``: the scalars indexed below (``DT``, ``MAX_SPEED``, ..., ``CV_SHAPED``);
 - ``[THRESHOLDS, +2)``: per current mode, the normal draw below which the next mode is CV;
 - ``[CV_PROBABILITY, +2)``: per current mode, the probability that the next is CV (Phi of the threshold);
 - ``[DYNAMICS, +144)``: (2, 2, 6, 6): per mode (CV, CA) the transition matrix F and the noise factor S (S S^T = Q),
@@ -29,7 +29,8 @@ DT, MAX_SPEED, CAR_HALF_LENGTH, HIT_HALF_LENGTH, HIT_HALF_WIDTH = 0, 1, 2, 3, 4
 SIGMA_POSITION, SIGMA_SPEED, SENSOR_RANGE, COLLISION_REWARD, GOAL_REWARD, PATH_LENGTH, DISCOUNT = 5, 6, 7, 8, 9, 10, 11
 ACTION_COSTS = 12  # four entries, in the order of ACCELERATIONS
 ACCELERATION_VALUES = 16  # four entries: ACCELERATIONS
-N_PARAMS = 20
+CV_SHAPED = 20  # 1 when mode 0's blocks have CV's zeros (:func:`cv_shaped`): the car step skips those terms
+N_PARAMS = 21
 THRESHOLDS = N_PARAMS
 CV_PROBABILITY = THRESHOLDS + 2
 DYNAMICS = CV_PROBABILITY + 2
@@ -58,6 +59,7 @@ def pack_model(problem) -> np.ndarray:
         if np.any(matrix[:, :3, 3:]) or np.any(matrix[:, 3:, :3]):
             raise ValueError(f"the compiled kernels need the motion model's {name} block-diagonal per axis (x and y "
                              "independent, as MotionModel builds them); got coupled axes")
+    p[CV_SHAPED] = float(cv_shaped(F[0], S[0]))
     dynamics = np.stack([F, S], axis=1)
     headings = np.append(path.headings, path.headings[-1])
     table = np.column_stack([path.s, path.points, headings, [math.sin(h) for h in headings],
@@ -65,3 +67,14 @@ def pack_model(problem) -> np.ndarray:
     used = np.any(S != 0.0, axis=1).astype(float)  # (2, 6): the columns of each mode's S that are not zero
     return np.concatenate([p, thresholds, ndtr(thresholds), dynamics.reshape(-1), used.reshape(-1), problem.sight,
                            pack_reaction(problem), table.reshape(-1)])
+
+
+def cv_shaped(F: np.ndarray, S: np.ndarray) -> bool:
+    """Whether the 6 x 6 transition ``F`` and noise factor ``S`` of a mode have, in each axis's 3 x 3 block, the zeros
+    of constant velocity with the acceleration held at zero: F's third row and F[0, 2], F[1, 0], F[1, 2]; S's third
+    row and first column (``dynamics.square_root`` puts the zero eigenvalue's column first)."""
+    zeros_F = np.zeros((3, 3), dtype=bool)
+    zeros_F[2, :] = zeros_F[0, 2] = zeros_F[1, 0] = zeros_F[1, 2] = True
+    zeros_S = np.zeros((3, 3), dtype=bool)
+    zeros_S[2, :] = zeros_S[:, 0] = True
+    return all(not np.any(F[a:a + 3, a:a + 3][zeros_F]) and not np.any(S[a:a + 3, a:a + 3][zeros_S]) for a in (0, 3))
