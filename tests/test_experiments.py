@@ -313,6 +313,11 @@ def test_settings_and_filters_parse_python_literals():
         "planner": {"tree_queries": 500}, "pomcp": {}, "pomcp-improved": {"rollout": {"lookahead": 40}}, "pomcpow": {},
         "pomcp-occluded": {}, "courteous": {}, "ttc": {}, "random": {}, "problem": {}, "env": {"turn": "left"}}
     assert parse_only(["threshold=4.5", "policy=ttc"]) == {"threshold": 4.5, "policy": "ttc"}
+    either = parse_only(["policy=ttc", "turn=right", "policy=pomcp"])
+    assert either == {"policy": ["ttc", "pomcp"], "turn": "right"}
+    cells = select_cells(EXPERIMENTS["density"], either).cells
+    assert {c["policy"] for c in cells} == {"ttc", "pomcp"} and {c["turn"] for c in cells} == {"right"}
+    assert len(cells) == 2 * 9  # two policies at nine densities
     with pytest.raises(UsageError, match="GROUP one of planner, pomcp, pomcp-improved, pomcpow, pomcp-occluded, "
                                          "courteous, ttc"):
         parse_settings(["tree_queries=5"])

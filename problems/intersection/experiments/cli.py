@@ -83,13 +83,19 @@ def _listing(title: str, entries: dict[str, str]) -> str:
 
 
 def parse_only(items: Sequence[str]) -> dict[str, Any]:
-    """``["policy=ttc", "turn=left"]`` -> ``{"policy": "ttc", "turn": "left"}`` (values as in parse_settings)."""
-    only = {}
+    """``["policy=ttc", "turn=left"]`` -> ``{"policy": "ttc", "turn": "left"}`` (values as in parse_settings); a key
+    given twice keeps both values, any of which a cell may have: ``["policy=ttc", "policy=pomcp"]`` ->
+    ``{"policy": ["ttc", "pomcp"]}``."""
+    only: dict[str, Any] = {}
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key:
             raise UsageError(f"--only expects KEY=VALUE (e.g. --only policy=ttc), got {item!r}")
-        only[key] = parse_value(text)
+        value = parse_value(text)
+        if key not in only:
+            only[key] = value
+        else:
+            only[key] = [*only[key], value] if isinstance(only[key], list) else [only[key], value]
     return only
 
 
@@ -135,7 +141,8 @@ def experiment_parser() -> argparse.ArgumentParser:
     parser.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE", help=SETTINGS_HELP)
     parser.add_argument("--only", action="append", default=[], metavar="KEY=VALUE",
                         help="run only the cells with this parameter value, e.g. --only policy=pomcp-improved "
-                        "--only turn=left (the results file is the whole experiment's: a selection adds to it)")
+                        "--only turn=left; a KEY given twice, either value (--only policy=ttc --only policy=pomcp); "
+                        "the results file is the whole experiment's: a selection adds to it")
     parser.add_argument("--report-only", action="store_true",
                         help="only rewrite NAME.md and NAME.png from the episodes already in NAME.jsonl")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -145,12 +145,14 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
 
 
 def select_cells(experiment: Experiment, only: Mapping[str, Any]) -> Experiment:
-    """The experiment restricted to the cells whose parameters equal ``only``'s (e.g. ``{"policy": "ttc"}``)."""
+    """The experiment restricted to the cells whose parameters equal ``only``'s (e.g. ``{"policy": "ttc"}``; a list
+    of values: any of them, e.g. ``{"policy": ["ttc", "pomcp"]}``)."""
     unknown = sorted(set(only) - {k for cell in experiment.cells for k in cell})
     if unknown:
         known = sorted({k for cell in experiment.cells for k in cell})
         raise ValueError(f"{experiment.name} has no cell parameter {unknown}; its parameters are {known}")
-    cells = [c for c in experiment.cells if all(k in c and c[k] == v for k, v in only.items())]
+    wanted = {k: v if isinstance(v, list) else [v] for k, v in only.items()}
+    cells = [c for c in experiment.cells if all(k in c and c[k] in values for k, values in wanted.items())]
     if not cells:
         raise ValueError(f"no cell of {experiment.name} has {dict(only)}")
     return attrs.evolve(experiment, cells=cells)
