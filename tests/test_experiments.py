@@ -21,6 +21,7 @@ from pomdpkit.problems.intersection.experiments.cli import (
 from pomdpkit.problems.intersection.experiments.definitions import (
     EXPERIMENTS,
     action_costs,
+    cell_problem,
     experiment_config,
     record_check,
     run_experiment,
@@ -377,3 +378,15 @@ def test_fidelity_report_pools_error_sums_over_episodes(tmp_path):
     row = next(line for line in paths[0].read_text().splitlines() if line.startswith("| 3 | 0.75 |"))
     assert f"| {pooled:.3f} | {sum(r['count'][2] for r in waiting)} |" in row
     assert paths[1].read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_worker_builds_each_cells_planning_model_once():
+    """Episodes of a cell share one (immutable) TJunction and its IMM; a cell with another action cost or turn, or
+    other overrides, gets its own."""
+    cell = {"policy": "pomcp", "turn": "right", "density": 0.2, "action_cost": 1.0}
+    problem = cell_problem(cell, {})
+    assert cell_problem(dict(cell), {}) is problem and problem.imm() is problem.imm()
+    other_cost = cell_problem({**cell, "action_cost": 2.0}, {})
+    assert other_cost is not problem and other_cost.reward_model.action_costs != problem.reward_model.action_costs
+    assert cell_problem({**cell, "turn": "left"}, {}).turn == "left"
+    assert cell_problem(cell, {"sigma_cv": 0.5}) is not problem

@@ -230,9 +230,24 @@ def _occlusion(params: Mapping[str, Any]) -> dict:
     return {"occlusion": params["occlusion"]} if "occlusion" in params else {}
 
 
+_PROBLEMS: dict = {}
+
+
+def cell_problem(params: Mapping[str, Any], problem_overrides: Mapping[str, Any]):
+    """:func:`make_problem`, built once per worker process for each cell's planning model: a ``TJunction`` is
+    immutable, and building one (path, motion arrays, model vector; ~2 ms) cost more than a short episode's
+    planning at density 0.2."""
+    key = (params["turn"], params.get("occlusion"), params.get("action_cost"), repr(sorted(problem_overrides.items())))
+    if key not in _PROBLEMS:
+        if len(_PROBLEMS) >= 64:  # a sweep's cells, not an unbounded number
+            _PROBLEMS.clear()
+        _PROBLEMS[key] = make_problem(params, problem_overrides)
+    return _PROBLEMS[key]
+
+
 def sumo_episode(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -> dict:
     """Run ``task`` in ``env`` (a SUMO world reset with the task's seed); return the episode's metrics."""
-    problem = make_problem(task.params, settings["problem"])
+    problem = cell_problem(task.params, settings["problem"])
     policy = make_policy(task.params, problem, settings, task.seed)
     history = pomdpkit.simulate(env, policy, updater=problem.default_updater(), max_steps=env.max_steps + 1,
                                 seed=task.seed, keep_beliefs=False)

@@ -122,6 +122,7 @@ class TJunction(POMDP):
     sight: np.ndarray = attrs.field(init=False, repr=False)  # visibility.sight_block of the buildings
     motion_arrays: tuple = attrs.field(init=False, repr=False)  # F (2, 6, 6), S (2, 6, 6), switch thresholds (2,)
     _departure: tuple | None = attrs.field(init=False, repr=False, default=None)  # see departure
+    _imm: Any = attrs.field(init=False, repr=False, default=None)  # see imm
     _model_vector: Any = attrs.field(init=False, repr=False)
     _rewards: dict = attrs.field(init=False, repr=False)  # action -> reward by next status (RUNNING, COLLIDED, CROSSED)
 
@@ -154,8 +155,11 @@ class TJunction(POMDP):
         return self.geometry.stop_line_s()
 
     def imm(self):
-        """The IMM tracker of one car under this model's motion and sensor (``pomdpkit.imm.IMM``)."""
-        return car_imm(self.motion, self.sensor)
+        """The IMM tracker of one car under this model's motion and sensor (``pomdpkit.imm.IMM``), built on first
+        use (it is immutable; every episode's updater asks for it, and building it checks its matrices)."""
+        if self._imm is None:
+            object.__setattr__(self, "_imm", car_imm(self.motion, self.sensor))
+        return self._imm
 
     # --- the POMDP --------------------------------------------------------------------------------------
     def actions(self, state: Any = None) -> tuple[float, ...]:
