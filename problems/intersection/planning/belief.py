@@ -185,9 +185,12 @@ class TJunctionUpdater(Updater):
         new = [j for j, car in enumerate(observation.ids) if car not in known]
         tracks = IMMState.empty(2, PHYSICAL)
         if seen:
-            tracks = self.imm.update(predicted.take([known[observation.ids[j]] for j in seen]), z[seen], R[seen])
+            rows = [known[observation.ids[j]] for j in seen]
+            kept = predicted if rows == list(range(predicted.n_tracks)) else predicted.take(rows)  # most steps
+            tracks = self.imm.update(kept, z if not new else z[seen], R if not new else R[seen])
         if new:
             tracks = tracks.concatenate(self.new_tracks(z[new], R[new]))
-        order = np.argsort(np.array(seen + new, dtype=int), kind="stable")  # back to the observation's order
-        return self._with_phantoms(observation.ego, observation.ids, tracks.take(order), observation.time)
+            order = np.argsort(np.array(seen + new, dtype=int), kind="stable")  # back to the observation's order
+            tracks = tracks.take(order)
+        return self._with_phantoms(observation.ego, observation.ids, tracks, observation.time)
 
