@@ -9,9 +9,9 @@ the rollout policies' kernels, which step this model, are ``policies/kernels.py`
 standard normals (layout in ``state.py``) drawn by the caller (a Generator handed to a numba function costs ~25 us
 per call), or, inside the compiled search, from the ``pomdpkit.compiled_random`` stream the search hands it, as a
 transition reads it (:func:`transition_drawn`, the numbers of :func:`draw_noise`). numba's disk cache keys each
-kernel on this file only: after editing ``pomdpkit/compiled_random.py``, ``visibility.py``, ``footprint_kernels.py``
-or ``reaction_kernel.py`` (inlined here), delete this package's ``__pycache__/*.nbi`` and ``*.nbc``; after editing
-this file, delete those of ``policies/`` too (they inline these).
+kernel on this file only: after editing ``pomdpkit/compiled_random.py``, ``visibility.py``, ``footprint_kernels.py``,
+``reaction_kernel.py`` or ``car_kernels.py`` (inlined here), delete this package's ``__pycache__/*.nbi`` and
+``*.nbc``; after editing this file, delete those of ``policies/`` too (they inline these).
 
 The model's constants travel as ONE float vector, the *model* (``model_vector.py``: its layout and
 :func:`pack_model`, re-exported here).
@@ -34,6 +34,7 @@ from pomdpkit.compiled_random import (
 )
 
 from ..visibility import SIGHT_BUILDINGS, car_seen
+from .car_kernels import next_car
 from .footprint_kernels import hits_ego
 from .model_vector import (  # noqa: F401 (the layout and pack_model, re-exported)
     ACCELERATION_VALUES,
@@ -41,10 +42,8 @@ from .model_vector import (  # noqa: F401 (the layout and pack_model, re-exporte
     CAR_HALF_LENGTH,
     COLLISION_REWARD,
     CV_PROBABILITY,
-    CV_SHAPED,
     DISCOUNT,
     DT,
-    DYNAMICS,
     GOAL_REWARD,
     HIT_HALF_LENGTH,
     HIT_HALF_WIDTH,
@@ -206,38 +205,6 @@ NO_FRAME = (np.nan, 0.0, 0.0, 0.0, 0.0)
 
 
 @njit(cache=True, inline="always")
-def _row(model, at, a0, a1, a2, b0, b1, b2):
-    """Row ``at`` of an axis block: F[r] . (a0, a1, a2) + S[r] . (b0, b1, b2), S 36 entries after F."""
-    return (model[at] * a0 + model[at + 1] * a1 + model[at + 2] * a2
-            + (model[at + 36] * b0 + model[at + 37] * b1 + model[at + 38] * b2))
-
-
-@njit(cache=True, inline="always")
-def _cv_axis(model, at, p, v, b1, b2):
-    """:func:`_row`'s three rows of an axis block for a CV-shaped block (``model_vector.cv_shaped``), noise ``b1``,
-    ``b2`` in S's columns 1 and 2: the same sums in the same order without their zero terms (so the same values,
-    an exact zero's sign aside), acceleration 0."""
-    return (model[at] * p + model[at + 1] * v + (model[at + 37] * b1 + model[at + 38] * b2),
-            model[at + 7] * v + (model[at + 43] * b1 + model[at + 44] * b2), 0.0)
-
-
-@njit(cache=True, inline="always")
-def _next_car(state, base, mode, model, w0, w1, w2, w3, w4, w5):
-    """The next physical state F x + S w (six values) of the car at ``base`` in ``mode``: two 3 x 3 axis blocks
-    (a CV-shaped mode 0 by its 12 terms that are not zero, of the 36: most cars are CV most of the time)."""
-    f = DYNAMICS + 72 * mode
-    x0, x1, x2 = state[base], state[base + 1], state[base + 2]
-    y0, y1, y2 = state[base + 3], state[base + 4], state[base + 5]
-    if mode == 0 and model[CV_SHAPED] != 0.0:
-        x, vx, ax = _cv_axis(model, f, x0, x1, w1, w2)
-        y, vy, ay = _cv_axis(model, f + 21, y0, y1, w4, w5)
-        return x, vx, ax, y, vy, ay
-    return (_row(model, f, x0, x1, x2, w0, w1, w2), _row(model, f + 6, x0, x1, x2, w0, w1, w2),
-            _row(model, f + 12, x0, x1, x2, w0, w1, w2), _row(model, f + 21, y0, y1, y2, w3, w4, w5),
-            _row(model, f + 27, y0, y1, y2, w3, w4, w5), _row(model, f + 33, y0, y1, y2, w3, w4, w5))
-
-
-@njit(cache=True, inline="always")
 def _store_car(nxt, base, mode, x, vx, ax, y, vy, ay):
     nxt[base], nxt[base + 1], nxt[base + 2], nxt[base + 3], nxt[base + 4], nxt[base + 5] = x, vx, ax, y, vy, ay
     nxt[base + MODE] = mode
@@ -283,7 +250,7 @@ def transition_into(state, action_index, noise, model, nxt):
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         mode = 0 if noise[i, NOISE_MODE] < model[THRESHOLDS + int(state[base + MODE])] else 1
-        x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, noise[i, 0], noise[i, 1], noise[i, 2],
+        x, vx, ax, y, vy, ay = next_car(state, base, mode, model, noise[i, 0], noise[i, 1], noise[i, 2],
                                          noise[i, 3], noise[i, 4], noise[i, 5])
         _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
         car_reward, hit = _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model, True)
@@ -346,7 +313,7 @@ def transition_words_at(state, action_index, s0, s1, s2, s3, model, nxt, reactiv
         u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
         mode = 0 if u < model[CV_PROBABILITY + int(state[base + MODE])] else 1
         s0, s1, s2, s3 = _draw_car_noise(s0, s1, s2, s3, model, NOISE_COLUMNS + 6 * mode, nxt, base)
-        x, vx, ax, y, vy, ay = _next_car(state, base, mode, model, nxt[base], nxt[base + 1], nxt[base + 2],
+        x, vx, ax, y, vy, ay = next_car(state, base, mode, model, nxt[base], nxt[base + 1], nxt[base + 2],
                                          nxt[base + 3], nxt[base + 4], nxt[base + 5])
         _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
         car_reward, hit = _react_and_hit(state, nxt, base, x, vx, y, vy, s, v, ex, ey, e_sin, e_cos, model,
