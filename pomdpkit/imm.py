@@ -17,6 +17,7 @@ the common per-axis state [position, velocity, acceleration].
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Sequence
 
 import attrs
@@ -188,10 +189,11 @@ class IMM:
 
     filters: tuple = attrs.field(converter=tuple, validator=attrs.validators.min_len(1))
     switching: np.ndarray = attrs.field(converter=_switching_matrix)
-    backend: str = attrs.field(default="numba", validator=attrs.validators.in_(("numba", "numpy")))
+    backend: str = attrs.field(default="auto", validator=attrs.validators.in_(("auto", "numba", "numpy")))
     """"numba": the compiled cycle of ``imm_kernels.py`` (the same equations, equal to rounding); "numpy": the
-    vectorised numpy below, the readable definition and the tests' reference."""
+    vectorised numpy below, the readable definition and the tests' reference; "auto": numba when installed."""
     _stacked: tuple = attrs.field(init=False, repr=False)
+    _compiled: bool = attrs.field(init=False, repr=False)
 
     def __attrs_post_init__(self):
         d = self.filters[0].state_dim
@@ -204,6 +206,10 @@ class IMM:
         stacked = tuple(np.ascontiguousarray(np.stack([getattr(f, key) for f in self.filters]))
                         for key in ("F", "Q", "H", "R"))
         object.__setattr__(self, "_stacked", stacked)
+        has_numba = importlib.util.find_spec("numba") is not None
+        if self.backend == "numba" and not has_numba:
+            raise ValueError("IMM backend 'numba' needs numba: pip install 'pomdpkit[fast]', or use backend='auto'")
+        object.__setattr__(self, "_compiled", self.backend == "numba" or (self.backend == "auto" and has_numba))
 
     @property
     def n_models(self) -> int:
@@ -226,7 +232,7 @@ class IMM:
 
     def predict(self, state: IMMState) -> IMMState:
         """Mixing followed by each model's prediction; mode probabilities propagate as ``p.T @ mu``."""
-        if self.backend == "numba" and state.n_tracks:
+        if self._compiled and state.n_tracks and state.means.shape[1:] == self._stacked[0].shape[:2]:
             from . import imm_kernels  # here, not at import: the core imports numba only when it compiles
 
             F, Q, _, _ = self._stacked
@@ -247,15 +253,12 @@ class IMM:
         expected = (predicted.n_tracks, self.filters[0].measurement_dim)
         if z.shape != expected:
             raise ValueError(f"need one measurement per track, shape {expected}, got {z.shape}")
-        if self.backend == "numba" and predicted.n_tracks:
+        R_all = self._kernel_noise(predicted, R) if self._compiled and predicted.n_tracks else None
+        if R_all is not None:
             from . import imm_kernels
 
-            _, _, H, own_R = self._stacked
-            # R as (tracks or 1, models or 1, m, m): the kernel reads index 0 of an axis of length 1
-            R_all = own_R[None] if R is None else np.asarray(R, dtype=float)
-            R_all = R_all[:, None] if R_all.ndim == 3 else (R_all[None, None] if R_all.ndim == 2 else R_all)
             ok, means, covs, mu, score = imm_kernels.imm_update(
-                predicted.means, predicted.covariances, predicted.mode_probabilities, z, R_all, H)
+                predicted.means, predicted.covariances, predicted.mode_probabilities, z, R_all, self._stacked[2])
             if ok:
                 return IMMState(means, covs, mu), score
         means = np.empty_like(predicted.means)
@@ -270,6 +273,18 @@ class IMM:
         weights = np.exp(log_joint - peak)
         total = weights.sum(axis=1, keepdims=True)
         return IMMState(means, covs, weights / total), (peak + np.log(total))[:, 0]
+
+    def _kernel_noise(self, predicted: IMMState, R) -> np.ndarray | None:
+        """R as the kernel reads it, (n or 1, M or 1, m, m) (an axis of length 1 is shared), or None when the tracks
+        or R have shapes it does not take (numpy's path then broadcasts them, or says what is wrong)."""
+        _, _, H, own_R = self._stacked
+        M, m, d = H.shape
+        n = predicted.n_tracks
+        R_all = own_R[None] if R is None else np.asarray(R, dtype=float)
+        R_all = R_all[:, None] if R_all.ndim == 3 else (R_all[None, None] if R_all.ndim == 2 else None)
+        fits = (R_all is not None and R_all.shape[0] in (1, n) and R_all.shape[1] in (1, M)
+                and R_all.shape[2:] == (m, m) and predicted.means.shape[1:] == (M, d))
+        return R_all if fits else None
 
     def update(self, predicted: IMMState, z: np.ndarray, R: np.ndarray | None = None) -> IMMState:
         """Condition a predicted state on measurements ``z`` (n, m); see :meth:`update_and_score`."""

@@ -243,3 +243,12 @@ def test_compiled_update_falls_back_to_numpy_where_the_innovation_covariance_is_
 def test_the_backend_is_checked():
     with pytest.raises(ValueError, match="backend"):
         attrs.evolve(intersection_like_imm(), backend="jax")
+
+
+def test_shapes_the_kernel_does_not_take_go_to_numpys_path():
+    """An R whose track axis is neither 1 nor n goes to numpy's path, which refuses it (the kernel does not check
+    bounds: it would read past the array)."""
+    imm = intersection_like_imm()
+    state = initial_tracks([0.0, 10.0, -1.6, 0.0], n_tracks=3)
+    with pytest.raises(ValueError):
+        imm.update(imm.predict(state), np.zeros((3, 4)), np.tile(np.eye(4), (2, 1, 1)))

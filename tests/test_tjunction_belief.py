@@ -137,3 +137,10 @@ def test_sample_vectors_draw_the_same_distribution_as_sample():
                                        atol=0.08 * np.abs(tracks.covariances[i, m]).max())
     again = b.sample_vectors(10, np.random.default_rng(3))
     np.testing.assert_array_equal(again, vectors[:10])  # one stream from the Generator: reproducible
+
+
+def test_the_tracker_runs_compiled_unless_the_model_runs_without_kernels():
+    """``use_kernels=False`` is the numpy reference throughout, the IMM included; the model's IMM is built once."""
+    assert TJunction(use_kernels=False).imm().backend == "numpy"
+    problem = TJunction()
+    assert problem.imm().backend == "auto" and problem.imm() is problem.imm()

@@ -119,7 +119,7 @@ class SensorModel:
         R = np.zeros((len(cars), 4, 4))
         R[:, 0, 0] = R[:, 1, 1] = max(self.sigma_position, 1e-6) ** 2
         along, cross = max(self.sigma_speed, 1e-6) ** 2, self.sigma_cross**2
-        # along^2 u u^T + cross^2 w w^T, element by element in that order (w = (cos, -sin))
+        # along u u^T + cross w w^T (variances), element by element in that order (w = (cos, -sin))
         R[:, 2, 2] = along * sin * sin + cross * cos * cos
         R[:, 2, 3] = along * sin * cos + cross * cos * -sin
         R[:, 3, 2] = along * cos * sin + cross * -sin * cos
@@ -127,10 +127,11 @@ class SensorModel:
         return z, R
 
 
-def car_imm(motion: MotionModel, sensor: SensorModel) -> IMM:
-    """The IMM of one car's (or many cars') [x, vx, ax, y, vy, ay] under ``motion`` and ``sensor``."""
+def car_imm(motion: MotionModel, sensor: SensorModel, backend: str = "auto") -> IMM:
+    """The IMM of one car's (or many cars') [x, vx, ax, y, vy, ay] under ``motion`` and ``sensor`` (``backend``:
+    ``pomdpkit.imm.IMM``'s)."""
     F, Q = motion.matrices()
     R = np.diag([sensor.sigma_position, sensor.sigma_position, sensor.sigma_speed, sensor.sigma_speed]) ** 2
     R = np.maximum(R, np.diag([1e-12] * 4))  # the default noise; updates pass each car's own R
     filters = [KalmanFilter(F[m], Q[m], MEASUREMENT_MATRIX, R, name=name) for m, name in enumerate(("CV", "CA"))]
-    return IMM(filters, motion.switching)
+    return IMM(filters, motion.switching, backend=backend)

@@ -158,7 +158,8 @@ class TJunction(POMDP):
         """The IMM tracker of one car under this model's motion and sensor (``pomdpkit.imm.IMM``), built on first
         use (it is immutable; every episode's updater asks for it, and building it checks its matrices)."""
         if self._imm is None:
-            object.__setattr__(self, "_imm", car_imm(self.motion, self.sensor))
+            backend = "auto" if self.use_kernels else "numpy"  # without kernels, the numpy reference throughout
+            object.__setattr__(self, "_imm", car_imm(self.motion, self.sensor, backend))
         return self._imm
 
     # --- the POMDP --------------------------------------------------------------------------------------

@@ -6,7 +6,8 @@ overhead grows with its number of array arguments). Built by :func:`pack_model`;
 - ``[THRESHOLDS, +2)``: per current mode, the normal draw below which the next mode is CV;
 - ``[CV_PROBABILITY, +2)``: per current mode, the probability that the next is CV (Phi of the threshold);
 - ``[DYNAMICS, +144)``: (2, 2, 6, 6): per mode (CV, CA) the transition matrix F and the noise factor S (S S^T = Q),
-  both block-diagonal per axis (checked): the transition sums the 36 terms of the two 3 x 3 blocks;
+  both block-diagonal per axis (checked): the transition sums the 36 terms of the two 3 x 3 blocks (12 for
+  a CV-shaped mode, ``CV_SHAPED``);
 - ``[NOISE_COLUMNS, +12)``: (2, 6): per mode, 1 where a column of S is not zero (its normal is drawn), else 0;
 - ``[SIGHT, +SIGHT_SIZE)``: what the ego sees past the buildings (``visibility.sight_block``);
 - ``[REACTION, +N_REACTION)``: the drivers' reaction to the ego and its braking cost (``reaction_kernel.py``);
