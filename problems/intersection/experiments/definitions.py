@@ -215,10 +215,14 @@ def make_problem(params: Mapping[str, Any], problem_overrides: Mapping[str, Any]
     ``action_cost``."""
     from ..planning.model import TJunction
 
+    return build(TJunction, _problem_config(params, problem_overrides), "tjunction")
+
+
+def _problem_config(params: Mapping[str, Any], problem_overrides: Mapping[str, Any]) -> dict:
     config = {"turn": params["turn"], **problem_overrides, **_occlusion(params)}
     if "action_cost" in params:
         config["reward_model"] = Reward(action_costs=action_costs(params["action_cost"]))
-    return build(TJunction, config, "tjunction")
+    return config
 
 
 def make_env(params: Mapping[str, Any], env_overrides: Mapping[str, Any]):
@@ -237,7 +241,7 @@ def cell_problem(params: Mapping[str, Any], problem_overrides: Mapping[str, Any]
     """:func:`make_problem`, built once per worker process for each cell's planning model: a ``TJunction`` is
     immutable, and building one (path, motion arrays, model vector; ~2 ms) cost more than a short episode's
     planning at density 0.2."""
-    key = (params["turn"], params.get("occlusion"), params.get("action_cost"), repr(sorted(problem_overrides.items())))
+    key = repr(sorted(_problem_config(params, problem_overrides).items()))  # what make_problem builds from
     if key not in _PROBLEMS:
         if len(_PROBLEMS) >= 64:  # a sweep's cells, not an unbounded number
             _PROBLEMS.clear()
