@@ -12,8 +12,15 @@ The package in wings, each importing only those before it (``tests/test_architec
 - ``sumo/``: the SUMO world (network and routes, environment, metrics, export); it knows nothing of ``planning/``;
 - ``experiments/``: the paper's experiments on top (definitions, rows, tables, plots, render, viewer, CLI).
 
-This file only re-exports the public names for users; nothing inside the package imports from it.
+This file only re-exports the public names for users; nothing inside the package imports from it. It also drops
+the compiled kernels' disk cache when any source they inline changed (``pomdpkit.numba_cache``): the kernels of
+``planning/`` and ``policies/`` inline each other and the model vector's layout across files.
 """
+
+import importlib.util as _util
+import pathlib as _pathlib
+
+from pomdpkit.numba_cache import drop_stale as _drop_stale
 
 from .planning.belief import TJunctionBelief, TJunctionUpdater
 from .planning.dynamics import MotionModel, SensorModel
@@ -47,3 +54,10 @@ __all__ = [
     "YieldingParameters",
     "YieldingRolloutPolicy", "YieldingRolloutEstimator", "PLANNER_PRESETS",
 ]
+
+# before any kernel runs (numba loads a kernel's cache at its first call, not at import)
+_HERE = _pathlib.Path(__file__).parent
+_drop_stale([_HERE / "planning" / "__pycache__", _HERE / "policies" / "__pycache__"],
+            [*(_HERE / "planning").glob("*.py"), *(_HERE / "policies").glob("*.py"), _HERE / "visibility.py",
+             _pathlib.Path(_util.find_spec("pomdpkit.compiled_random").origin)],
+            _HERE / "planning" / "__pycache__" / "kernel-sources.sha1")
