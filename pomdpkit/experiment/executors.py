@@ -14,11 +14,12 @@ from __future__ import annotations
 import atexit
 import multiprocessing
 import os
+import queue
 import signal
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from typing import Any
 
@@ -192,31 +193,44 @@ def map_unordered(executor: Executor, function: Callable[[Any], Any], tasks: Ite
         raise ValueError(f"max_pending must be >= 1, got {max_pending}")
     if isinstance(executor, SerialExecutor):
         max_pending = 1
-    queue = iter(tasks)
+    remaining = iter(tasks)
     pending: dict[Future, Any] = {}
+    # Each future puts itself on ``done`` as it finishes: O(1) a task, where waiting on the whole pending set
+    # (``concurrent.futures.wait``) installed a waiter on each of its futures for every task that finished.
+    done: queue.SimpleQueue = queue.SimpleQueue()
 
     def fill() -> None:
-        for task in queue:
-            pending[executor.submit(guarded, function, task)] = task
+        for task in remaining:
+            future = executor.submit(guarded, function, task)
+            pending[future] = task
+            future.add_done_callback(done.put)  # at once when it is done already (a SerialExecutor's)
             if len(pending) >= max_pending:
                 return
 
     try:
         fill()
         while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in [f for f in pending if f in finished]:  # submission order among the finished
-                task = pending.pop(future)
-                error = future.exception()
-                if isinstance(error, KeyboardInterrupt):  # Ctrl-C reached the workers too: an interruption
-                    raise KeyboardInterrupt
-                if error is not None:
-                    raise TaskError(f"task {task!r} failed: {type(error).__name__}: {error}") from error
-                yield task, future.result()
+            future = _next_done(done)
+            task = pending.pop(future)
+            error = future.exception()
+            if isinstance(error, KeyboardInterrupt):  # Ctrl-C reached the workers too: an interruption
+                raise KeyboardInterrupt
+            if error is not None:
+                raise TaskError(f"task {task!r} failed: {type(error).__name__}: {error}") from error
+            yield task, future.result()
             fill()
     finally:
         for future in pending:
             future.cancel()
+
+
+def _next_done(done: queue.SimpleQueue) -> Future:
+    """The next finished future; waits in short slices, so that Ctrl-C reaches this thread at once."""
+    while True:
+        try:
+            return done.get(timeout=0.2)
+        except queue.Empty:
+            continue
 
 
 _resources: dict[str, tuple[Any, Any]] = {}

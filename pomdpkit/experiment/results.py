@@ -43,6 +43,10 @@ class ResultsFileError(ValueError):
     """A results file that cannot be resumed: corrupt, locked, or from another configuration."""
 
 
+_CONFIG_SLOT = "\u0000pomdpkit: the configuration goes here\u0000"
+_CONFIG_SLOT_JSON = json.dumps(_CONFIG_SLOT)
+
+
 def canonical_json(value: Any) -> str:
     """Deterministic compact JSON (sorted keys): equal values give equal text."""
     return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=True)
@@ -177,6 +181,7 @@ class ResultsFile:
                  check_record: RecordCheck | None = None, elsewhere: str = "another --out directory"):
         self.path = Path(path)
         self.config = json.loads(canonical_json(dict(config)))  # a plain JSON copy, as it will read back
+        self._config_json = canonical_json(self.config)
         self.fingerprint = fingerprint(self.config)
         self.version = version
         self.records: list[dict] = []
@@ -271,9 +276,12 @@ class ResultsFile:
         if reserved:
             raise ValueError(f"fields may not use the reserved keys {sorted(reserved)}")
         record = {"cell": cell, "episode": int(episode), "seed": int(seed), **fields,
-                  "config": self.config, "fingerprint": self.fingerprint, "version": self.version}
-        line = canonical_json(record)
-        record = json.loads(line)  # exactly what a later resume will read
+                  "config": _CONFIG_SLOT, "fingerprint": self.fingerprint, "version": self.version}
+        short = canonical_json(record)
+        # the configuration's JSON is written once per record but serialized once per file, and every record in
+        # memory shares its one parsed copy (a run keeps tens of thousands of records)
+        line = short.replace(_CONFIG_SLOT_JSON, self._config_json, 1)
+        record = {**json.loads(short), "config": self.config}  # exactly what a later resume will read
         self._write(line.encode() + b"\n")
         self._done.add((cell, int(episode)))
         self.records.append(record)
