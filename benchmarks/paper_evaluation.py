@@ -10,7 +10,10 @@ density sweep) are not the paper's and are left out.
 
 Each experiment writes ``OUT/NAME/NAME.jsonl`` (and its report); a rerun resumes, so a wall time is only an
 experiment's whole time when its file was empty at the start (``"resumed"`` says how many episodes were already
-there). Prints a JSON line per experiment (wall seconds, episodes) and one with the sum. Run:
+there). Each experiment takes the episodes the earlier ones already ran (``--reuse`` of their files,
+:data:`REUSE`: the trade-off's 50 TTC points are the threshold sweep's, its point at cost 5 and density's points
+at 0.2 are the tables' cells); ``--no-reuse`` runs every episode. Prints a JSON line per experiment (wall
+seconds, episodes, episodes taken from the earlier ones) and one with the sum. Run:
 ``python benchmarks/paper_evaluation.py [--episodes 1000] [--workers 2] [--out results/paper]``.
 """
 
@@ -30,6 +33,10 @@ PAPER_ROWS = {
     "density": ["turn=right", "policy=ttc", "policy=pomcp"],
 }
 
+REUSE = {"tables": [], "threshold": ["tables"], "tradeoff": ["tables", "threshold"], "density": ["tables"]}
+"""The earlier experiments whose episodes each one takes (the files they share cells with: reading one costs ~0.2 ms
+an episode, ~11 s for the threshold sweep's 50000)."""
+
 
 def episodes_in(path: pathlib.Path) -> int:
     """Lines (episodes) in a results file, 0 when it does not exist."""
@@ -45,9 +52,12 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default="results/paper")
     parser.add_argument("--experiments", nargs="+", default=list(PAPER_ROWS), choices=list(PAPER_ROWS))
+    parser.add_argument("--no-reuse", action="store_true", help="run every episode, even those run before")
     args = parser.parse_args()
     total = 0.0
-    for name in args.experiments:
+    for name in PAPER_ROWS:
+        if name not in args.experiments:
+            continue
         out = pathlib.Path(args.out) / name
         results = out / f"{name}.jsonl"
         before = episodes_in(results)
@@ -55,13 +65,18 @@ def main() -> None:
                    "--workers", str(args.workers), "--out", str(out), "--no-progress"]
         for item in PAPER_ROWS[name]:
             command += ["--only", item]
+        for source in [] if args.no_reuse else REUSE[name]:
+            path = pathlib.Path(args.out) / source / f"{source}.jsonl"
+            if path.exists():
+                command += ["--reuse", str(path)]
         start = time.perf_counter()
-        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+        output = subprocess.run(command, check=True, stdout=subprocess.PIPE, text=True).stdout
         wall = time.perf_counter() - start
         total += wall
+        taken = sum(int(line.split()[1]) for line in output.splitlines() if line.startswith("took "))
         print(json.dumps({"kind": "experiment", "experiment": name, "wall_s": round(wall, 1),
-                          "episodes": episodes_in(results), "resumed": before, "command": " ".join(command[1:])}),
-              flush=True)
+                          "episodes": episodes_in(results), "resumed": before, "taken": taken,
+                          "command": " ".join(command[1:])}), flush=True)
     print(json.dumps({"kind": "total", "wall_s": round(total, 1), "wall_min": round(total / 60, 1)}), flush=True)
 
 

@@ -103,35 +103,48 @@ def task_check(cells: Iterable[Mapping[str, Any]], seed_by: Sequence[str] | None
 
 def run_episodes(results: ResultsFile | None, tasks: Iterable[EpisodeTask], function: Callable[[EpisodeTask], dict],
                  executor: Any = None, label: str = "", progress: bool | None = None,
-                 on_record: Callable[[dict], None] | None = None) -> int:
+                 on_record: Callable[[dict], None] | None = None,
+                 known: Callable[[EpisodeTask], Mapping[str, Any] | None] | None = None) -> int:
     """Run the tasks that ``results`` does not hold yet; append each record to it as it finishes.
 
     ``function(task) -> dict`` of metrics (JSON values) runs on ``executor`` (default: in this process; it must
     be picklable for process pools). A record is ``{cell, episode, seed, **params, **metrics}`` (plus the file's
     ``config``, ``fingerprint`` and ``version`` with a ``results`` file; ``results=None`` writes nothing), read
-    back as JSON, so a record run now equals the same record resumed from the file. ``on_record(record)`` is called
-    as each finishes (completion order); ``progress`` draws a bar on stderr (None: only on a terminal). Returns
-    the number of episodes run.
+    back as JSON, so a record run now equals the same record resumed from the file. ``known(task)`` (optional)
+    gives the metrics of an episode already run elsewhere (:mod:`.reuse`), or None: those are recorded first,
+    without running. ``on_record(record)`` is called as each finishes (completion order); ``progress`` draws a
+    bar on stderr (None: only on a terminal). Returns the number of episodes run.
     """
     tasks = list(tasks)
     todo = [t for t in tasks if results is None or not results.is_done(t.cell, t.episode)]
     executor = executor if executor is not None else SerialExecutor()
+    name = getattr(function, "__name__", type(function).__name__)
     with Progress(len(tasks), label=label, done=len(tasks) - len(todo), enabled=progress) as bar:
-        for task, metrics in map_unordered(executor, function, todo):
+
+        def record(task: EpisodeTask, metrics: Mapping[str, Any]) -> None:
             clash = set(task.params) & set(metrics)
             if clash:
-                name = getattr(function, "__name__", type(function).__name__)
                 raise ValueError(f"{name} returned metrics named like parameters: {sorted(clash)}")
             fields = {**task.params, **metrics}
             if results is not None:
-                record = results.append(task.cell, task.episode, task.seed, fields)
+                saved = results.append(task.cell, task.episode, task.seed, fields)
             else:
-                record = json.loads(canonical_json({"cell": task.cell, "episode": task.episode, "seed": task.seed,
-                                                    **fields}))
+                saved = json.loads(canonical_json({"cell": task.cell, "episode": task.episode, "seed": task.seed,
+                                                   **fields}))
             bar.update()
             if on_record is not None:
-                on_record(record)
-    return len(todo)
+                on_record(saved)
+
+        to_run = []
+        for task in todo:
+            metrics = known(task) if known is not None else None
+            if metrics is None:
+                to_run.append(task)
+            else:
+                record(task, metrics)
+        for task, metrics in map_unordered(executor, function, to_run):
+            record(task, metrics)
+    return len(to_run)
 
 
 def run_into_file(path: str | os.PathLike, config: Mapping[str, Any], version: str, tasks: Iterable[EpisodeTask],

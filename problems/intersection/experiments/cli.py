@@ -21,6 +21,7 @@ import pomdpkit
 from pomdpkit.cli import Parser, UsageError, command, integer, number, parse_value
 from pomdpkit.experiment.executors import TaskError, make_executor
 from pomdpkit.experiment.results import ResultsFileError, read_records
+from pomdpkit.experiment.reuse import EpisodeStore, results_files
 
 from ..geometry import OCCLUSION_LAYOUTS
 from .definitions import (
@@ -28,6 +29,7 @@ from .definitions import (
     EPISODE_METRICS,
     EXPERIMENTS,
     SettingsError,
+    episode_identity,
     make_env,
     make_policy,
     make_problem,
@@ -143,6 +145,11 @@ def experiment_parser() -> argparse.ArgumentParser:
                         help="run only the cells with this parameter value, e.g. --only policy=pomcp-improved "
                         "--only turn=left; a KEY given twice, either value (--only policy=ttc --only policy=pomcp); "
                         "the results file is the whole experiment's: a selection adds to it")
+    parser.add_argument("--reuse", action="append", default=[], metavar="PATH",
+                        help="take the episodes that these results files (NAME.jsonl, or a directory of them) "
+                        "already hold instead of running them again: same seed and the same settings of the "
+                        "planning model, SUMO world and policy, whatever the experiment or cell name (the trade-off's "
+                        "TTC points are the threshold sweep's), written by this version; copied into NAME.jsonl")
     parser.add_argument("--report-only", action="store_true",
                         help="only rewrite NAME.md and NAME.png from the episodes already in NAME.jsonl")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -205,11 +212,14 @@ def experiment_command(argv: list[str]) -> int:
                 executor = make_executor(args.workers, args.scheduler)
             except (ImportError, ConnectionError, ValueError) as error:
                 raise UsageError(f"--scheduler {args.scheduler}: {error}") from None
+            reuse = _episode_store(args.reuse, path)
             print(f"{experiment.name}: {len(experiment.cells)} cells x {episodes} episodes -> {path}")
             with executor:
                 records = run_experiment(experiment, episodes, args.out, executor, args.seed, settings,
                                          progress=False if args.no_progress else None,
-                                         notify=lambda note: print(note, file=sys.stderr))
+                                         notify=lambda note: print(note, file=sys.stderr), reuse=reuse)
+            for source, count in (reuse.taken.items() if reuse is not None else ()):
+                print(f"took {count} episodes from {source} (--reuse)")
     except (ResultsFileError, SettingsError) as error:
         raise UsageError(str(error)) from None
     except TaskError as error:
@@ -227,6 +237,21 @@ def experiment_command(argv: list[str]) -> int:
     print(report.split("<details>")[0].rstrip())  # the configuration block stays in the file
     print(f"\n(full configuration in {path.with_suffix('.md')})")
     return 0
+
+
+def _episode_store(paths: Sequence[str], target: Path) -> EpisodeStore | None:
+    """The episodes of the ``--reuse`` results files, ``target`` (the run's own file) left out."""
+    if not paths:
+        return None
+    try:
+        files = results_files(paths)
+    except ValueError as error:
+        raise UsageError(f"--reuse: {error}") from None
+    store = EpisodeStore(episode_identity, pomdpkit.__version__)
+    for file in files:
+        if file.resolve() != target.resolve():
+            store.add(file)
+    return store
 
 
 # --- one episode, step by step ------------------------------------------------------------------------------
