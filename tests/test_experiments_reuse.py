@@ -15,11 +15,11 @@ from pomdpkit.experiment.runner import EpisodeTask, run_episodes
 from pomdpkit.problems.intersection.experiments.cli import experiment_command
 from pomdpkit.problems.intersection.experiments.definitions import (
     EXPERIMENTS,
-    episode_identity,
     experiment_config,
     run_experiment,
     select_cells,
 )
+from pomdpkit.problems.intersection.experiments.identity import episode_identity
 
 
 def episode_of(origin, task):

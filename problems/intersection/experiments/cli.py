@@ -29,7 +29,6 @@ from .definitions import (
     EPISODE_METRICS,
     EXPERIMENTS,
     SettingsError,
-    episode_identity,
     make_env,
     make_policy,
     make_problem,
@@ -39,6 +38,7 @@ from .definitions import (
     select_cells,
 )
 from .definitions import write_report as write_experiment_report
+from .identity import episode_identity
 from .rows import PLANNER_ROWS, POLICIES, ROWS, SETTINGS_GROUPS
 
 SETTINGS_HELP = ("override a setting, GROUP.KEY=VALUE with GROUP planner (every planner row: pomcp, "

@@ -39,7 +39,7 @@ import attrs
 
 import pomdpkit
 from pomdpkit.experiment.executors import process_resource
-from pomdpkit.experiment.results import fingerprint, plain_config
+from pomdpkit.experiment.results import plain_config
 from pomdpkit.experiment.reuse import EpisodeStore
 from pomdpkit.experiment.runner import EpisodeTask, plan_tasks, run_into_file, task_check
 from pomdpkit.settings import build
@@ -352,7 +352,7 @@ def run_experiment(experiment: Experiment, episodes: int, out: str | os.PathLike
     """Run the missing episodes of ``experiment`` (``episodes`` per cell) into ``out/NAME.jsonl``; return all
     records. ``notify`` receives the results file's notes (resuming, a dropped truncated line). ``episode``
     replaces the SUMO episode function ``(settings, task) -> metrics`` (for tests); it must be picklable.
-    ``reuse`` (an :class:`EpisodeStore` of :func:`episode_identity`) holds episodes of other results files: a
+    ``reuse`` (an :class:`EpisodeStore` of ``identity.episode_identity``) holds episodes of other results files: a
     missing episode found there is copied into the file instead of run."""
     config = experiment_config(experiment, seed, overrides or {})
     tasks = plan_tasks(experiment.cells, episodes, seed, seed_by=experiment.seed_by)
@@ -360,28 +360,6 @@ def run_experiment(experiment: Experiment, episodes: int, out: str | os.PathLike
     return run_into_file(results_path(out, experiment), config, pomdpkit.__version__, tasks, function, executor,
                          check_record=record_check(experiment), notify=notify, label=experiment.name,
                          progress=progress, known=reuse.known(config) if reuse is not None else None)
-
-
-def episode_identity(config: Mapping[str, Any], params: Mapping[str, Any]) -> str | None:
-    """What decides an episode of the cell ``params`` under a results file's ``config`` besides its seed (the
-    ``identity`` of :mod:`pomdpkit.experiment.reuse`): the settings the file records as in effect for the planning
-    model, the SUMO world and the cell's policy (as the code that wrote it resolved them), and those of the cell
-    itself (its planning model, world and policy with its turn, density, threshold or action cost applied). Not the
-    cell's name nor the experiment's: the trade-off's point ``action_cost=5.0`` is the tables' cell with Table I's
-    reward, and its TTC points are the threshold sweep's. None for fidelity records (other metrics)."""
-    effective = config.get("effective", {})
-    policy = params.get("policy")
-    if config.get("experiment") == "fidelity" or policy not in effective:
-        return None
-    settings = {group: config.get(group, {}) for group in SETTINGS_GROUPS}
-    problem = make_problem(params, settings["problem"])
-    return fingerprint({
-        "recorded": {group: effective.get(group) for group in ("problem", "env", policy)},
-        "problem": plain_config(problem),
-        "env": plain_config(make_env(params, settings["env"]).config),
-        "policy": policy,
-        "row": configured_row(params, settings).record(problem),
-    })
 
 
 def record_check(experiment: Experiment) -> Callable[[Mapping[str, Any]], str | None]:
