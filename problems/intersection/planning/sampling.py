@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from pomdpkit.compiled_random import new_stream, standard_normal, uniform
+from pomdpkit.compiled_random import load_words, new_stream, standard_normal_of, uniform_of
 
 from .state import CAR_FIELDS, HEADER, MODE, NOISE_MODE
 
@@ -55,23 +55,24 @@ def sample_state_into(header, means, factors, cumulative, noise, out):
 def sample_states(header, means, factors, cumulative, count, rng):
     """``count`` state vectors (count, HEADER + CAR_FIELDS * n) distributed as :func:`sample_state`'s, drawn from
     one stream seeded by ``rng``: per car a uniform against the cumulative mode probabilities (not Phi of a normal:
-    the same probabilities, without an erfc), then six normals straight into the sum."""
+    the same probabilities, without an erfc), then six normals straight into the sum. The stream's words stay in
+    registers (``compiled_random``'s ``*_of`` draws): the same numbers as drawing from the array."""
     n, M = cumulative.shape
     out = np.empty((count, HEADER + CAR_FIELDS * n))
     w = np.empty(6)
-    stream = new_stream(rng)
+    s0, s1, s2, s3 = load_words(new_stream(rng))
     for k in range(count):
         for j in range(HEADER):
             out[k, j] = header[j]
         for i in range(n):
-            u = uniform(stream)
+            u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
             mode = M - 1
             for m in range(M - 1):
                 if u < cumulative[i, m]:
                     mode = m
                     break
             for c in range(6):
-                w[c] = standard_normal(stream)
+                w[c], s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
             base = HEADER + CAR_FIELDS * i
             for r in range(6):
                 total = means[i, mode, r]
