@@ -12,11 +12,10 @@ from pomdpkit.solvers.compiled.tree import VectorTree
 
 def test_a_nodes_hot_fields_share_one_block_and_survive_growth():
     tree = VectorTree(n_actions=3, state_size=1, histories=4, particles=8, init_n=1, init_q=0.5)
-    for group in ((tree.a_visits, tree.a_value, tree.a_first_child, tree.a_children),
-                  (tree.h_visits, tree.h_arrivals, tree.h_key, tree.h_sibling)):
-        # interleaved columns: within each other's bounds, no element shared, one 4-word record a node
+    for group in ((tree.a_value, tree.a_visits, tree.a_first_child), (tree.h_key, tree.h_visits, tree.h_sibling)):
+        # interleaved fields: within each other's bounds, no element shared, one 16-byte record a node
         assert all(np.may_share_memory(group[0], x) and not np.shares_memory(group[0], x) for x in group[1:])
-        assert all(x.strides == (32,) for x in group)
+        assert all(x.strides == (16,) for x in group)
     assert list(tree.a_value[:3]) == [0.5, 0.5, 0.5] and list(tree.a_visits[:3]) == [1, 1, 1]
     assert list(tree.a_first_child) == [-1] * 12
     tree.a_value[4], tree.a_visits[4], tree.h_key[2], tree.h_sibling[2] = -2.25, 7, 5, 1

@@ -10,9 +10,11 @@ none), ``a_children`` (how many) and ``a_arrivals`` (the sum of its children's a
 ``used`` counts history nodes and particles in use; the arrays grow when a simulation might not fit.
 Weighted observation nodes (POMCPOW) also use ``h_observation`` (the node's observation vector), ``h_weight`` (the
 sum of its particles' weights) and ``p_weight``.
-Layout: ``h_visits``, ``h_arrivals``, ``h_key``, ``h_sibling`` are the columns of one (histories, 4) block and
-``a_visits``, ``a_value``, ``a_first_child``, ``a_children`` of one (actions, 4) block (strided views; a node's
-fields a tree step reads share a cache line), the other arrays are contiguous.
+Layout: the fields a tree step reads are the fields of one record per node (strided views of a structured
+array), 16 bytes each: a history's ``h_key`` (64-bit: a key may use every bit), ``h_visits`` and ``h_sibling``
+(32-bit), an action's ``a_value`` (64-bit float), ``a_visits`` and ``a_first_child`` (32-bit); so a node's actions
+take 16 bytes each and a cache line holds four. Counts and ids are 32-bit (a tree of 2^31 nodes would not fit in
+memory anyway); the other arrays are contiguous.
 """
 
 from __future__ import annotations
@@ -27,8 +29,9 @@ _HISTORY = ("h_visits", "h_arrivals", "h_depth", "h_key", "h_sibling", "h_head",
 _ACTION = ("a_visits", "a_value", "a_first_child", "a_children", "a_arrivals")
 _PARTICLE = ("p_state", "p_reward", "p_next", "p_weight")
 _FLOAT = ("h_low", "h_high", "h_weight")
-_HISTORY_RECORD = ("h_visits", "h_arrivals", "h_key", "h_sibling")
-_ACTION_RECORD = ("a_visits", "a_value", "a_first_child", "a_children")  # a_value: float64 bits in its column
+_HISTORY_RECORD = np.dtype([("h_key", np.int64), ("h_visits", np.int32), ("h_sibling", np.int32)])
+_ACTION_RECORD = np.dtype([("a_value", np.float64), ("a_visits", np.int32), ("a_first_child", np.int32)])
+_COUNTS = ("h_arrivals", "h_count", "a_children")  # 32-bit, in arrays of their own
 
 
 class VectorTree:
@@ -63,22 +66,22 @@ class VectorTree:
                 and self.capacity[0] >= histories and self.capacity[1] >= particles)
 
     def _allocate(self, histories: int, particles: int) -> None:
-        # The fields a tree step reads together sit side by side in memory (an array of records, one 64-bit word
-        # a field): each named array is a strided view of one column of a block. A step at an action node reads
-        # N and Q of every action and the first child of the chosen one, at a history node its key, sibling,
-        # arrivals and visits; the rarely read fields stay in arrays of their own.
-        nodes = np.zeros((histories, len(_HISTORY_RECORD)), np.int64)
-        for column, name in enumerate(_HISTORY_RECORD):
-            setattr(self, name, nodes[:, column])
+        # The fields a tree step reads together sit side by side in memory: at an action node N and Q of every
+        # action and the first child of the chosen one, at a history node its key, sibling and visits; the rarely
+        # read fields stay in arrays of their own.
+        nodes = np.zeros(histories, _HISTORY_RECORD)
+        for name in _HISTORY_RECORD.names:
+            setattr(self, name, nodes[name])
         for name in _HISTORY[:-1]:
-            if name not in _HISTORY_RECORD:
-                setattr(self, name, np.zeros(histories, float if name in _FLOAT else np.int64))
+            if name not in _HISTORY_RECORD.names:
+                kind = float if name in _FLOAT else np.int32 if name in _COUNTS else np.int64
+                setattr(self, name, np.zeros(histories, kind))
         self.h_observation = np.zeros((histories, self.observation_size))
-        actions = np.zeros((histories * self.n_actions, len(_ACTION_RECORD)), np.int64)
-        for column, name in enumerate(_ACTION_RECORD):
-            setattr(self, name, actions[:, column])
-        self.a_value = actions.view(np.float64)[:, _ACTION_RECORD.index("a_value")]  # 0 bits are 0.0
+        actions = np.zeros(histories * self.n_actions, _ACTION_RECORD)
+        for name in _ACTION_RECORD.names:
+            setattr(self, name, actions[name])
         self.a_first_child[:] = -1
+        self.a_children = np.zeros(histories * self.n_actions, np.int32)
         self.a_arrivals = np.zeros(histories * self.n_actions, np.int64)
         self.p_state = np.zeros((particles, self.state_size))
         self.p_reward = np.zeros(particles)
