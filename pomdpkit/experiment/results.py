@@ -264,11 +264,14 @@ class ResultsFile:
         """Whether episode ``episode`` of ``cell`` has a record already."""
         return (cell, int(episode)) in self._done
 
-    def append(self, cell: str, episode: int, seed: int, fields: Mapping[str, Any]) -> dict:
+    def append(self, cell: str, episode: int, seed: int, fields: Mapping[str, Any], sync: bool = True) -> dict:
         """Write one finished episode's record (flushed and fsync'ed before returning) and return it.
 
         ``fields`` holds the episode's parameters and metrics (JSON values); the reserved keys ``cell``,
-        ``episode``, ``seed``, ``config``, ``fingerprint`` and ``version`` are added here.
+        ``episode``, ``seed``, ``config``, ``fingerprint`` and ``version`` are added here. ``sync=False`` leaves
+        the record in the operating system's buffers (for many records at once, then :meth:`sync`: an fsync costs
+        ~0.5 ms, more than writing a record); a crash before the sync may lose it, and the episode is then run
+        again on resuming, as any episode not in the file.
         """
         if self.is_done(cell, episode):
             raise ResultsFileError(f"episode {episode} of {cell} is already in {self.path}")
@@ -282,15 +285,21 @@ class ResultsFile:
         # memory shares its one parsed copy (a run keeps tens of thousands of records)
         line = short.replace(_CONFIG_SLOT_JSON, self._config_json, 1)
         record = {**json.loads(short), "config": self.config}  # exactly what a later resume will read
-        self._write(line.encode() + b"\n")
+        self._file.write(line.encode() + b"\n")
+        if sync:
+            self.sync()
         self._done.add((cell, int(episode)))
         self.records.append(record)
         return record
 
-    def _write(self, data: bytes) -> None:
-        self._file.write(data)
+    def sync(self) -> None:
+        """Flush the records written and fsync the file."""
         self._file.flush()
         os.fsync(self._file.fileno())
+
+    def _write(self, data: bytes) -> None:
+        self._file.write(data)
+        self.sync()
 
     def close(self) -> None:
         """Close the file and release its lock."""

@@ -121,13 +121,13 @@ def run_episodes(results: ResultsFile | None, tasks: Iterable[EpisodeTask], func
     name = getattr(function, "__name__", type(function).__name__)
     with Progress(len(tasks), label=label, done=len(tasks) - len(todo), enabled=progress) as bar:
 
-        def record(task: EpisodeTask, metrics: Mapping[str, Any]) -> None:
+        def record(task: EpisodeTask, metrics: Mapping[str, Any], sync: bool = True) -> None:
             clash = set(task.params) & set(metrics)
             if clash:
                 raise ValueError(f"{name} returned metrics named like parameters: {sorted(clash)}")
             fields = {**task.params, **metrics}
             if results is not None:
-                saved = results.append(task.cell, task.episode, task.seed, fields)
+                saved = results.append(task.cell, task.episode, task.seed, fields, sync=sync)
             else:
                 saved = json.loads(canonical_json({"cell": task.cell, "episode": task.episode, "seed": task.seed,
                                                    **fields}))
@@ -141,7 +141,9 @@ def run_episodes(results: ResultsFile | None, tasks: Iterable[EpisodeTask], func
             if metrics is None:
                 to_run.append(task)
             else:
-                record(task, metrics)
+                record(task, metrics, sync=False)  # one fsync for them all, below: tens of thousands at once
+        if results is not None and len(to_run) < len(todo):
+            results.sync()
         for task, metrics in map_unordered(executor, function, to_run):
             record(task, metrics)
     return len(to_run)
