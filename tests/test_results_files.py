@@ -4,6 +4,7 @@ the numbers they hold."""
 import gzip
 import json
 import pathlib
+import re
 from collections import Counter
 
 import pytest
@@ -102,3 +103,47 @@ def test_readme_quotes_the_density_file_ttc_row(density):
     assert len(ttc) == 9000 and not any(r["collision"] for r in ttc)
     densities = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]
     assert f"success {_success_rates(ttc, densities)} % at densities 0.1-0.9" in " ".join(README.split())
+
+
+@pytest.fixture(scope="module")
+def tables() -> list[dict]:
+    with gzip.open(ROOT / "benchmarks" / "results" / "tables.jsonl.gz", "rt") as lines:
+        records = [json.loads(line) for line in lines]
+    for record in records:
+        assert record.pop("config")["experiment"] == "tables"
+    return records
+
+
+TABLE_ROWS = {"pomcp": "POMCP-DPW, paper's configuration", "ttc": "TTC 4.5 s", "random": "random"}
+TABLE_COLUMNS = (("time_to_cross", 2), ("braking_time", 2), ("waiting_time", 2), ("collision_rate", 1),
+                 ("success_rate", 1))
+
+
+def _numbers(cell: str) -> list[float]:
+    """The numbers of a README table cell before the paper's value in parentheses."""
+    return [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?", cell.split("(")[0])]
+
+
+def test_tables_file_is_the_papers_three_policies_on_both_turns(tables):
+    assert Counter((r["policy"], r["turn"]) for r in tables) == {
+        (p, t): 1000 for p in TABLE_ROWS for t in ("right", "left")}
+
+
+@pytest.mark.parametrize("turn", ["right", "left"])
+def test_readme_tables_quote_the_tables_file(tables, turn):
+    """Tables II and III's rows of the paper's policies: every number the README prints (a mean and its 95 %
+    half-width, a rate, the rate's Wilson interval) is the file's, to the digits printed."""
+    estimates = summarize([r for r in tables if r["turn"] == turn], ("policy",), [m for m, _ in TABLE_COLUMNS])
+    for policy, label in TABLE_ROWS.items():
+        line = next(line for line in README.splitlines() if line.startswith(f"| {turn} | {label} |"))
+        cells = [c.strip() for c in line.strip("|").split("|")][2:]
+        for cell, (metric, decimals) in zip(cells, TABLE_COLUMNS, strict=True):
+            estimate = estimates[(policy,)][metric]
+            if METRICS[metric].kind == "mean":
+                expected = [estimate.value, estimate.half_width]
+            else:
+                expected = [estimate.value, estimate.low, estimate.high]
+            printed = _numbers(cell)
+            assert printed, f"{turn} {policy} {metric}: no number in {cell!r}"
+            for shown, value in zip(printed, expected, strict=False):  # "0.00" stands for 0.00 ± 0.00
+                assert abs(shown - value) <= 0.5 * 10 ** -decimals + 1e-9, (turn, policy, metric, cell, expected)
