@@ -18,10 +18,16 @@ CELL = "turn=right,density=0.2"
 
 @pytest.fixture(scope="module")
 def tradeoff() -> list[dict]:
-    with gzip.open(ROOT / "benchmarks" / "results" / "tradeoff.jsonl.gz", "rt") as lines:
+    return _committed("tradeoff")
+
+
+def _committed(name: str) -> list[dict]:
+    """The records of ``benchmarks/results/NAME.jsonl.gz``, each checked to be of that experiment, without their
+    configuration."""
+    with gzip.open(ROOT / "benchmarks" / "results" / f"{name}.jsonl.gz", "rt") as lines:
         records = [json.loads(line) for line in lines]
     for record in records:
-        assert record.pop("config")["experiment"] == "tradeoff"
+        assert record.pop("config")["experiment"] == name
     return records
 
 
@@ -107,11 +113,7 @@ def test_readme_quotes_the_density_file_ttc_row(density):
 
 @pytest.fixture(scope="module")
 def tables() -> list[dict]:
-    with gzip.open(ROOT / "benchmarks" / "results" / "tables.jsonl.gz", "rt") as lines:
-        records = [json.loads(line) for line in lines]
-    for record in records:
-        assert record.pop("config")["experiment"] == "tables"
-    return records
+    return _committed("tables")
 
 
 TABLE_ROWS = {"pomcp": "POMCP-DPW, paper's configuration", "ttc": "TTC 4.5 s", "random": "random"}

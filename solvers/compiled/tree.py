@@ -31,7 +31,7 @@ _PARTICLE = ("p_state", "p_reward", "p_next", "p_weight")
 _FLOAT = ("h_low", "h_high", "h_weight")
 _HISTORY_RECORD = np.dtype([("h_key", np.int64), ("h_visits", np.int32), ("h_sibling", np.int32)])
 _ACTION_RECORD = np.dtype([("a_value", np.float64), ("a_visits", np.int32), ("a_first_child", np.int32)])
-_COUNTS = ("h_arrivals", "h_count", "a_children")  # 32-bit, in arrays of their own
+_COUNTS = ("h_arrivals", "h_count")  # 32-bit, in arrays of their own (as is a_children)
 
 
 class VectorTree:
