@@ -136,7 +136,8 @@ def workload(args):
 
     problem, settings, _, _ = problem_cases()[args.workload]
     planner = POMCPSolver(tree_queries=args.queries, backend="numba", seed=0, **settings).solve(problem)
-    return (lambda k: pomdpkit.simulate(problem, planner, max_steps=20, seed=k, keep_beliefs=False),
+    # the warm-up call (k = -1) runs an episode of its own seed, past every seed the profile runs
+    return (lambda k: pomdpkit.simulate(problem, planner, max_steps=20, seed=k % 10**9, keep_beliefs=False),
             f"20-step {args.workload} episodes, {args.queries} queries")
 
 

@@ -193,11 +193,12 @@ def standard_normal_of(s0, s1, s2, s3):
     0-7), the sign (bit 8) and the point (bits 11-63), accepted at once ~98.5 % of the time; the sign is
     independent of the magnitude's rejection steps, so the first word's serves."""
     word, s0, s1, s2, s3 = next_word_of(s0, s1, s2, s3)
-    # the sign as a factor, not a branch: a coin-flip branch is mispredicted half the time (3.6 vs 7.1 ns here)
-    sign = 1.0 - 2.0 * np.float64(np.int64((word >> uint64(8)) & uint64(1)))
     i = np.int64(word & uint64(255))
     x = _unit(word) * _X[i]
+    # the sign as a factor, not a branch (a coin-flip branch is mispredicted half the time: 3.6 vs 7.1 ns here),
+    # made on each path apart: a value live across the rejection steps' calls (log, exp) is spilled to memory
     if x < _X[i + 1]:
-        return sign * x, s0, s1, s2, s3
+        return (1.0 - 2.0 * np.float64(np.int64((word >> uint64(8)) & uint64(1)))) * x, s0, s1, s2, s3
+    sign = 1.0 - 2.0 * np.float64(np.int64((word >> uint64(8)) & uint64(1)))
     z, s0, s1, s2, s3 = _rejected_of(s0, s1, s2, s3, i, x)
     return sign * z, s0, s1, s2, s3

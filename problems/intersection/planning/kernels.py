@@ -261,16 +261,26 @@ def transition_into(state, action_index, noise, model, nxt):
 # The six columns in a loop, not written out: each written-out draw inlined the ziggurat (its rejection steps
 # included) once more into every kernel stepping the model, and numba's compile time grows with that code.
 @njit(cache=True, inline="always")
-def _draw_car_noise(s0, s1, s2, s3, model, used, out, base):
+def _draw_car_noise(s0, s1, s2, s3, used, out, base):
     """A car step's six noise values into ``out[base:base + 6]`` (where its next state goes next): a standard
-    normal from the stream's words where the mode's S uses the column (``model[used + k]`` 1), else 0; returns the
-    words advanced."""
+    normal from the stream's words where bit k of ``used`` is set (the mode's S uses column k), else 0; returns
+    the words advanced."""
     for k in range(6):
         z = 0.0
-        if model[used + k] != 0.0:
+        if (used >> k) & 1:
             z, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
         out[base + k] = z
     return s0, s1, s2, s3
+
+
+@njit(cache=True, inline="always")
+def _used_columns(model, mode):
+    """The columns of mode ``mode``'s S that are not zero, as bits (bit k: column k)."""
+    used = 0
+    for k in range(6):
+        if model[NOISE_COLUMNS + 6 * mode + k] != 0.0:
+            used |= 1 << k
+    return used
 
 
 @njit(cache=True, inline="always")
@@ -307,12 +317,20 @@ def transition_words_at(state, action_index, s0, s1, s2, s3, model, nxt, reactiv
     ego's new arc length). ``nxt`` must not be ``state``: each car's noise passes through its slots in ``nxt``."""
     n = (state.shape[0] - HEADER) // CAR_FIELDS
     s, v, a, ex, ey, e_sin, e_cos, frame = _next_ego_at(state, action_index, model, frame)
-    collided, reward = False, model[ACTION_COSTS + action_index]
+    # Every car's draws first, then every car's motion: the same numbers in the same order, but the drawing loop
+    # holds little besides the stream's words, which then stay in registers (drawn beside the motion's values,
+    # they were spilled to memory at every draw: ~5 % of a 6-car decision).
+    used_cv, used_ca = _used_columns(model, 0), _used_columns(model, 1)
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
         mode = 0 if u < model[CV_PROBABILITY + int(state[base + MODE])] else 1
-        s0, s1, s2, s3 = _draw_car_noise(s0, s1, s2, s3, model, NOISE_COLUMNS + 6 * mode, nxt, base)
+        nxt[base + MODE] = mode
+        s0, s1, s2, s3 = _draw_car_noise(s0, s1, s2, s3, used_cv if mode == 0 else used_ca, nxt, base)
+    collided, reward = False, model[ACTION_COSTS + action_index]
+    for i in range(n):
+        base = HEADER + CAR_FIELDS * i
+        mode = int(nxt[base + MODE])
         x, vx, ax, y, vy, ay = next_car(state, base, mode, model, nxt[base], nxt[base + 1], nxt[base + 2],
                                          nxt[base + 3], nxt[base + 4], nxt[base + 5])
         _store_car(nxt, base, mode, x, vx, ax, y, vy, ay)
