@@ -165,6 +165,26 @@ def test_observations_are_noisy_centres_of_the_cars_in_sensor_range():
         assert v == libsumo.vehicle.getSpeed(car_id)
 
 
+def test_the_subscribed_rows_are_the_getters_values_at_every_step():
+    """The observation reads every car by a subscription: at every step of a dense episode (cars arriving and
+    leaving, the ego inserted and moving), and after a reload, its rows equal the four getters' values exactly."""
+    from pomdpkit.problems.intersection.sumo.env import _sumo_rows
+
+    env = SumoIntersectionEnv(turn="left", density=0.8)
+    vehicle, seen = libsumo.vehicle, set()
+    for seed in (1, 2):
+        env.reset(seed)
+        for a in [-4.0] * 30 + [2.0] * 60:
+            ids = vehicle.getIDList()
+            getters = np.array([(*vehicle.getPosition(i), vehicle.getAngle(i), vehicle.getSpeed(i),
+                                 vehicle.getAcceleration(i)) for i in ids]).reshape(-1, 5)
+            np.testing.assert_array_equal(_sumo_rows(vehicle, ids), getters)
+            seen.update(ids)
+            if env.step(a)[2]:
+                break
+    assert len(seen) > 20 and EGO_ID in seen
+
+
 def test_noise_free_sensor_reports_the_true_states():
     env = SumoIntersectionEnv(turn="right", density=0.4, sigma_position=0.0, sigma_speed=0.0)
     run(env, 2, [-4.0] * 10)

@@ -76,6 +76,9 @@ MAX_DENSITY = 2.0
 
 EGO_ID = "ego"
 EGO_SPEED_MODE = 32  # all of SUMO's checks off: the commanded speed is applied as is
+# TraCI's variable codes (libsumo.constants) of what the observation reads of every car
+VAR_SPEED, VAR_POSITION, VAR_ANGLE, VAR_ACCELERATION = 0x40, 0x42, 0x43, 0x72
+_SUBSCRIBED = (VAR_POSITION, VAR_ANGLE, VAR_SPEED, VAR_ACCELERATION)
 _positive = attrs.validators.gt(0)
 _non_negative = attrs.validators.ge(0)
 
@@ -136,6 +139,23 @@ def _touches(ego: np.ndarray, cars: np.ndarray, length: float, width: float) -> 
     if not len(near):
         return False
     return any(rectangles_overlap(ego[:2], ego[2], c[:2], c[2], length / 2, width / 2) for c in near)
+
+
+def _sumo_rows(vehicle, ids: list[str]) -> np.ndarray:
+    """SUMO's rows [x_front, y_front, angle_deg, v, a] (n, 5) of the cars ``ids``, from their subscriptions (the
+    values after the last step, the getters' own), subscribing a car seen for the first time (its values come at
+    once). One dictionary for all cars costs ~3x less than four getter calls a car; ``load`` drops every
+    subscription, and a car that leaves drops its own."""
+    results = vehicle.getAllSubscriptionResults()
+    rows = []
+    for car in ids:
+        values = results.get(car)
+        if values is None:
+            vehicle.subscribe(car, _SUBSCRIBED)
+            values = vehicle.getSubscriptionResults(car)
+        (x, y), angle = values[VAR_POSITION], values[VAR_ANGLE]
+        rows.append((x, y, angle, values[VAR_SPEED], values[VAR_ACCELERATION]))
+    return np.array(rows, dtype=float).reshape(-1, 5)
 
 
 def _libsumo():
@@ -355,8 +375,7 @@ class SumoIntersectionEnv(Environment):
         """Read SUMO, record a frame, return the Observation and the scene's true [speed, accel] rows (n, 2)."""
         vehicle = self._traci.vehicle
         ids = vehicle.getIDList()
-        raw = np.array([(*vehicle.getPosition(i), vehicle.getAngle(i), vehicle.getSpeed(i),
-                         vehicle.getAcceleration(i)) for i in ids], dtype=float).reshape(-1, 5)
+        raw = _sumo_rows(vehicle, ids)
         states = _centre_states(raw, self.config.geometry.car_length)
         is_ego = np.array([i == EGO_ID for i in ids], dtype=bool)
         ego_row = states[is_ego][0]
@@ -374,11 +393,12 @@ class SumoIntersectionEnv(Environment):
         seen = np.hypot(cars[:, 0], cars[:, 1]) <= self.config.sensor_range
         if self.buildings[0] and seen.any():
             seen[seen] = cars_in_sight(front, cars[seen], length / 2, width / 2, self.buildings)
-        observed_ids = tuple(i for i, keep in zip(car_ids, seen, strict=True) if keep)
+        observed_ids = tuple(i for i, keep in zip(car_ids, seen.tolist(), strict=True) if keep)
         true = cars[seen]
         noise = self._noise.standard_normal((len(true), 3)) * self._sigma
         measured = true[:, :4].copy()
-        measured[:, [0, 1, 3]] += noise
+        measured[:, :2] += noise[:, :2]  # x, y and (below) v: the same sums as one fancy-indexed add, faster
+        measured[:, 3] += noise[:, 2]
         time = self._traci.simulation.getTime() - self._start_time
         observation = Observation(ego, observed_ids, measured, time)
         self.trace.add_frame(time, (ego.s, ego.v, ego.a, *ego_row[:3]), car_ids, cars, observed_ids, measured)
