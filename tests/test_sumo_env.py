@@ -168,7 +168,7 @@ def test_observations_are_noisy_centres_of_the_cars_in_sensor_range():
 def test_the_subscribed_rows_are_the_getters_values_at_every_step():
     """The observation reads every car by a subscription: at every step of a dense episode (cars arriving and
     leaving, the ego inserted and moving), and after a reload, its rows equal the four getters' values exactly."""
-    from pomdpkit.problems.intersection.sumo.env import _sumo_rows
+    from pomdpkit.problems.intersection.sumo.cars import sumo_rows
 
     env = SumoIntersectionEnv(turn="left", density=0.8)
     vehicle, seen = libsumo.vehicle, set()
@@ -178,7 +178,7 @@ def test_the_subscribed_rows_are_the_getters_values_at_every_step():
             ids = vehicle.getIDList()
             getters = np.array([(*vehicle.getPosition(i), vehicle.getAngle(i), vehicle.getSpeed(i),
                                  vehicle.getAcceleration(i)) for i in ids]).reshape(-1, 5)
-            np.testing.assert_array_equal(_sumo_rows(vehicle, ids), getters)
+            np.testing.assert_array_equal(sumo_rows(vehicle, ids), getters)
             seen.update(ids)
             if env.step(a)[2]:
                 break

@@ -52,10 +52,11 @@ import numpy as np
 from pomdpkit.environment import Environment
 from pomdpkit.settings import build
 
-from ..geometry import TJunctionGeometry, occlusion_layout, rectangles_overlap
+from ..geometry import TJunctionGeometry, occlusion_layout
 from ..observation import EgoState, Observation
 from ..reward import ACCELERATIONS, Reward
 from ..visibility import cars_in_sight
+from .cars import centre_states, sumo_rows, touches
 from .export import EpisodeTrace
 from .metrics import BRAKING_THRESHOLD, STOPPED_SPEED, MetricsAccumulator
 from .network import (
@@ -76,9 +77,6 @@ MAX_DENSITY = 2.0
 
 EGO_ID = "ego"
 EGO_SPEED_MODE = 32  # all of SUMO's checks off: the commanded speed is applied as is
-# TraCI's variable codes (libsumo.constants) of what the observation reads of every car
-VAR_SPEED, VAR_POSITION, VAR_ANGLE, VAR_ACCELERATION = 0x40, 0x42, 0x43, 0x72
-_SUBSCRIBED = (VAR_POSITION, VAR_ANGLE, VAR_SPEED, VAR_ACCELERATION)
 _positive = attrs.validators.gt(0)
 _non_negative = attrs.validators.ge(0)
 
@@ -119,43 +117,6 @@ class SumoIntersectionConfig:
     def max_steps(self) -> int:
         """Steps until the timeout: pass at least this as ``max_steps`` to ``simulate``."""
         return math.ceil(self.timeout / DT - 1e-9)
-
-
-def _centre_states(raw: np.ndarray, length: float) -> np.ndarray:
-    """SUMO's rows [x_front, y_front, angle_deg, v, a] (n, 5) -> rows [x, y, theta, v, a] (n, 5).
-
-    (x, y) is the car's centre, half of ``length`` (m) behind the front bumper along the heading; theta in [-pi, pi).
-    """
-    states = raw.copy()
-    theta = states[:, 2] = np.remainder(np.radians(raw[:, 2]) + math.pi, 2 * math.pi) - math.pi
-    states[:, 0] -= length / 2 * np.sin(theta)
-    states[:, 1] -= length / 2 * np.cos(theta)
-    return states
-
-
-def _touches(ego: np.ndarray, cars: np.ndarray, length: float, width: float) -> bool:
-    """Whether the ego's footprint (row [x, y, theta, ...]) overlaps any car's (rows of ``cars``)."""
-    near = cars[np.hypot(cars[:, 0] - ego[0], cars[:, 1] - ego[1]) < math.hypot(length, width)]
-    if not len(near):
-        return False
-    return any(rectangles_overlap(ego[:2], ego[2], c[:2], c[2], length / 2, width / 2) for c in near)
-
-
-def _sumo_rows(vehicle, ids: list[str]) -> np.ndarray:
-    """SUMO's rows [x_front, y_front, angle_deg, v, a] (n, 5) of the cars ``ids``, from their subscriptions (the
-    values after the last step, the getters' own), subscribing a car seen for the first time (its values come at
-    once). One dictionary for all cars costs ~3x less than four getter calls a car; ``load`` drops every
-    subscription, and a car that leaves drops its own."""
-    results = vehicle.getAllSubscriptionResults()
-    rows = []
-    for car in ids:
-        values = results.get(car)
-        if values is None:
-            vehicle.subscribe(car, _SUBSCRIBED)
-            values = vehicle.getSubscriptionResults(car)
-        (x, y), angle = values[VAR_POSITION], values[VAR_ANGLE]
-        rows.append((x, y, angle, values[VAR_SPEED], values[VAR_ACCELERATION]))
-    return np.array(rows, dtype=float).reshape(-1, 5)
 
 
 def _libsumo():
@@ -375,8 +336,8 @@ class SumoIntersectionEnv(Environment):
         """Read SUMO, record a frame, return the Observation and the scene's true [speed, accel] rows (n, 2)."""
         vehicle = self._traci.vehicle
         ids = vehicle.getIDList()
-        raw = _sumo_rows(vehicle, ids)
-        states = _centre_states(raw, self.config.geometry.car_length)
+        raw = sumo_rows(vehicle, ids)
+        states = centre_states(raw, self.config.geometry.car_length)
         is_ego = np.array([i == EGO_ID for i in ids], dtype=bool)
         ego_row = states[is_ego][0]
         ego = EgoState(vehicle.getDistance(EGO_ID) + self._s_offset, ego_row[3], ego_row[4])
@@ -389,7 +350,7 @@ class SumoIntersectionEnv(Environment):
         car_ids = [i for i in ids if i != EGO_ID]
         cars = states[~is_ego]
         width = self.config.geometry.car_width
-        self._contact = _touches(ego_row, cars, length, width)
+        self._contact = touches(ego_row, cars, length, width)
         seen = np.hypot(cars[:, 0], cars[:, 1]) <= self.config.sensor_range
         if self.buildings[0] and seen.any():
             seen[seen] = cars_in_sight(front, cars[seen], length / 2, width / 2, self.buildings)
