@@ -196,7 +196,8 @@ def standard_normal_of(s0, s1, s2, s3):
     i = np.int64(word & uint64(255))
     x = _unit(word) * _X[i]
     # the sign as a factor, not a branch (a coin-flip branch is mispredicted half the time: 3.6 vs 7.1 ns here),
-    # made on each path apart: a value live across the rejection steps' calls (log, exp) is spilled to memory
+    # made on each path apart, so that the fast path keeps no value across the rejection steps' calls (log, exp),
+    # which would spill it to memory at every draw
     if x < _X[i + 1]:
         return (1.0 - 2.0 * np.float64(np.int64((word >> uint64(8)) & uint64(1)))) * x, s0, s1, s2, s3
     sign = 1.0 - 2.0 * np.float64(np.int64((word >> uint64(8)) & uint64(1)))

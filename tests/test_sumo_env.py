@@ -9,6 +9,7 @@ import pytest
 import pomdpkit
 from pomdpkit.problems.intersection.observation import Observation
 from pomdpkit.problems.intersection.reward import ACCELERATIONS, Reward
+from pomdpkit.problems.intersection.sumo.cars import sumo_rows
 from pomdpkit.problems.intersection.sumo.env import DT, EGO_ID, SumoIntersectionConfig, SumoIntersectionEnv
 from pomdpkit.problems.intersection.sumo.metrics import episode_metrics
 
@@ -168,8 +169,6 @@ def test_observations_are_noisy_centres_of_the_cars_in_sensor_range():
 def test_the_subscribed_rows_are_the_getters_values_at_every_step():
     """The observation reads every car by a subscription: at every step of a dense episode (cars arriving and
     leaving, the ego inserted and moving), and after a reload, its rows equal the four getters' values exactly."""
-    from pomdpkit.problems.intersection.sumo.cars import sumo_rows
-
     env = SumoIntersectionEnv(turn="left", density=0.8)
     vehicle, seen = libsumo.vehicle, set()
     for seed in (1, 2):

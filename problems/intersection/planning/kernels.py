@@ -285,8 +285,9 @@ def _used_columns(model, mode):
 
 @njit(cache=True, inline="always")
 def transition_drawn(state, action_index, stream, model, nxt):
-    """:func:`transition_into` drawing its noise from ``stream`` as it goes, exactly the numbers and in the order
-    of one step of :func:`draw_noise` (so both give the same state bit for bit), with no noise array."""
+    """:func:`transition_into` drawing its noise from ``stream`` (every car's, before any car moves), exactly the
+    numbers and in the order of one step of :func:`draw_noise` (so both give the same state bit for bit), with no
+    noise array."""
     return transition_drawn_as(state, action_index, stream, model, nxt, True)
 
 
