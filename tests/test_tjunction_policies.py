@@ -192,6 +192,25 @@ def test_the_compiled_leaves_are_their_rollouts_on_draw_noise_bit_for_bit():
     assert full_length > 10  # the stream's state was checked
 
 
+
+def test_a_leaf_whose_scratch_is_too_short_steps_in_buffers_of_its_own():
+    """A state longer than the leaf's scratch (more cars than ``LEAF_SCRATCH_CARS``) gets new buffers: the same
+    returns as with the scratch, and the scratch's contents never reach a return (a leaf overwrites it)."""
+    from pomdpkit.compiled_random import seeded_stream
+
+    ttc = TTCRolloutEstimator(PROBLEM).compiled_leaf
+    yielding = YieldingRolloutEstimator(PROBLEM).compiled_leaf
+    short = np.zeros((2, 1))
+    rng = np.random.default_rng(11)
+    for trial in range(10):
+        state = PROBLEM.initial_state().sample(rng).vector
+        ttc.data[2][:] = np.nan  # left over from nothing: a leaf reads only what it wrote
+        value = PK.ttc_leaf(state, 12, seeded_stream(trial), ttc.data)
+        assert value == PK.ttc_leaf(state, 12, seeded_stream(trial), (*ttc.data[:2], short))
+        value = PK.yielding_leaf(state, 12, seeded_stream(trial), yielding.data)
+        assert value == PK.yielding_leaf(state, 12, seeded_stream(trial), (*yielding.data[:3], short))
+
+
 def _ttc_steps(state, noise, model, policy) -> int:
     """Steps the TTC rollout on ``noise`` takes before a terminal state or the end of the noise."""
     here = state.copy()

@@ -82,7 +82,7 @@ class TTCRolloutEstimator:
             policy = kernels.pack_policy(self.threshold, self.problem.stop_line_s, self.idm.max_acceleration,
                                          self.idm.desired_speed, self.idm.delta)
             model = model_kernels.pack_model(self.problem)
-            leaf = CompiledLeaf(kernels.leaf_kernel("ttc", model), (model, policy))
+            leaf = CompiledLeaf(kernels.leaf_kernel("ttc", model), (model, policy, kernels.leaf_scratch()))
         object.__setattr__(self, "compiled_leaf", leaf)
 
     def bind(self, problem) -> TTCRolloutEstimator:
@@ -92,7 +92,7 @@ class TTCRolloutEstimator:
     def __call__(self, state, depth_remaining: int, rng: np.random.Generator) -> float:
         from . import kernels
 
-        model, policy = _arguments(self)
+        model, policy, _ = _arguments(self)
         vector = state.vector
         if depth_remaining <= 0 or vector[STATUS] != RUNNING:
             return 0.0
@@ -199,7 +199,8 @@ class YieldingRolloutEstimator:
 
             model = model_kernels.pack_model(self.problem)
             leaf = CompiledLeaf(kernels.leaf_kernel("yielding", model), (model, self.parameters.pack(self.problem),
-                                                                         np.array([float(self.rollout_steps)])))
+                                                                         np.array([float(self.rollout_steps)]),
+                                                                         kernels.leaf_scratch()))
         object.__setattr__(self, "compiled_leaf", leaf)
 
     def bind(self, problem) -> YieldingRolloutEstimator:
@@ -209,7 +210,7 @@ class YieldingRolloutEstimator:
     def __call__(self, state, depth_remaining: int, rng: np.random.Generator) -> float:
         from . import kernels
 
-        model, policy, _ = _arguments(self)
+        model, policy, _, _ = _arguments(self)
         vector = state.vector
         if depth_remaining <= 0 or vector[STATUS] != RUNNING:
             return 0.0
