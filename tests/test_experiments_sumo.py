@@ -21,6 +21,7 @@ from pomdpkit.problems.intersection.experiments.definitions import (
     EXPERIMENTS,
     make_env,
     run_experiment,
+    run_task,
     select_cells,
     write_report,
 )
@@ -55,6 +56,29 @@ def test_the_improved_planner_row_runs_in_sumo_and_is_compared_on_the_same_traff
     assert effective["tree_queries"] == 200 and effective["rollout"]["kind"] == "YieldingRolloutEstimator"
     text = write_report(small, records, tmp_path)[0].read_text()
     assert "| TTC (ours) | 2 |" in text and "| POMCP-DPW (paper: 10.3735 s) | unpaired |" in text
+
+
+
+def test_the_threshold_sweep_simulates_each_distinct_episode_once_and_records_what_each_threshold_would(
+        tmp_path, monkeypatch):
+    """Thresholds that decide alike on one traffic seed share one simulated episode: the sweep's records equal
+    those of every threshold run on its own (``episode=run_task``: no groups), record for record."""
+    from pomdpkit.problems.intersection.experiments import definitions
+
+    sweep = select_cells(EXPERIMENTS["threshold"], {"threshold": [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0]})
+    alone = run_experiment(sweep, 8, tmp_path / "alone", SerialExecutor(), progress=False, episode=run_task)
+    simulated = []
+    original = definitions._simulated
+    monkeypatch.setattr(definitions, "_simulated", lambda task, *a: simulated.append(task) or original(task, *a))
+    shared = run_experiment(sweep, 8, tmp_path / "shared", SerialExecutor(), progress=False)
+    reserved = ("config", "fingerprint", "version")
+    assert [{k: v for k, v in r.items() if k not in reserved} for r in sorted_records(shared)] == \
+        [{k: v for k, v in r.items() if k not in reserved} for r in sorted_records(alone)]
+    assert len(simulated) < len(shared) == 80
+    metrics = ("steps", "time_to_cross", "waiting_time", "braking_time", "discounted_return")
+    outcomes = {e: {tuple(r[k] for k in metrics) for r in alone if r["episode"] == e} for e in range(8)}
+    assert sum(len(o) > 1 for o in outcomes.values()) >= 2, outcomes  # thresholds that decide otherwise: a copy
+    # of another's episode would be caught
 
 
 KILLED_RUN = """

@@ -18,7 +18,7 @@ import pomdpkit as pk
 from pomdpkit.cli import main
 from pomdpkit.experiment.evaluate import EpisodeRecord, episode_seeds
 from pomdpkit.experiment.results import ResultsFileError, read_records, sorted_records
-from pomdpkit.experiment.runner import EpisodeTask, derive_seed, plan_tasks, run_episodes
+from pomdpkit.experiment.runner import EpisodeTask, Together, derive_seed, plan_tasks, run_episodes
 from pomdpkit.problems.tiger import Tiger
 
 # A small real planner: POMCP on Tiger in plain Python (no compile time in every fresh process).
@@ -142,6 +142,31 @@ def test_a_results_file_of_another_problem_or_an_edited_seed_is_refused_untouche
                                                r"it seed \d+: the episode index or seed was edited"):
         evaluate_until(path, 2)
     assert path.read_bytes() == edited
+
+
+
+def test_tasks_run_together_give_the_records_they_give_alone_in_one_call_per_group():
+    """``Together``: tasks of one key go to one call of its ``run`` (each group once, tasks in order), a task whose
+    key is None to the episode function, and the records equal those of a run without groups."""
+    def metrics(task: EpisodeTask) -> dict:
+        return {"value": task.seed % 97 + task.params["x"]}
+
+    calls = []
+
+    def run(group):
+        calls.append([(t.cell, t.episode) for t in group])
+        return [metrics(t) for t in group]
+
+    cells = [{"policy": "a", "x": x} for x in range(4)] + [{"policy": "b", "x": 9}]
+    tasks = plan_tasks(cells, 3, 5, seed_by=("policy",))
+    alone, grouped = [], []
+    run_episodes(None, tasks, metrics, on_record=alone.append)
+    together = Together(lambda t: t.seed if t.params["policy"] == "a" else None, run)
+    assert run_episodes(None, tasks, metrics, on_record=grouped.append, together=together) == 15
+    assert sorted_records(grouped) == sorted_records(alone)
+    assert sorted(calls) == [[(f"policy=a,x={x}", e) for x in range(4)] for e in range(3)]
+    with pytest.raises(ValueError, match="returned 1 records for 4 tasks"):
+        run_episodes(None, tasks, metrics, together=Together(together.key, lambda group: [{}]))
 
 
 def test_the_runner_without_a_file_gives_the_records_a_file_holds(tmp_path):

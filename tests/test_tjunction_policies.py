@@ -27,7 +27,11 @@ from pomdpkit.problems.intersection.planning.state import (
     TRANSITION_NOISE,
 )
 from pomdpkit.problems.intersection.policies import kernels as PK
-from pomdpkit.problems.intersection.policies.baselines import nearest_action, time_to_collision
+from pomdpkit.problems.intersection.policies.baselines import (
+    nearest_action,
+    same_episode_thresholds,
+    time_to_collision,
+)
 
 PROBLEM = TJunction(turn="left")
 EAST, WEST = math.pi / 2, -math.pi / 2
@@ -161,6 +165,22 @@ def test_planner_never_picks_an_action_that_collides_with_certainty(ego_s, ego_v
     assert doomed == {-4.0, -2.0, 0.0}  # the scene is what it claims: only accelerating can escape
     picks = [improved_planner(PROBLEM, seed=seed).action(scene_belief(PROBLEM, scene)) for seed in range(150)]
     assert not any(action in doomed for action in picks), picks
+
+
+
+def test_same_episode_thresholds_is_the_interval_where_every_check_comes_out_the_same():
+    infos = [{"ttc": 1.5, "checked": True}, {"ttc": 3.2, "checked": True}, {"ttc": 0.4, "checked": False},
+             {"ttc": math.nan, "checked": True}, {"ttc": math.inf, "checked": True}]
+    assert same_episode_thresholds(infos, 2.0) == (1.5, 3.2)  # 0.4 was not compared; nan > t is False for every t
+    assert same_episode_thresholds(infos, 1.5) == (1.5, 3.2)  # ttc > t is False at t = ttc: the low end is in
+    assert same_episode_thresholds(infos, 0.1) == (-math.inf, 1.5)
+    assert same_episode_thresholds(infos, 4.0) == (3.2, math.inf)
+    assert same_episode_thresholds([], 4.5) == (-math.inf, math.inf)
+    policy = TTCPolicy(PROBLEM, consecutive_checks=1)
+    clear = scene_belief(PROBLEM, state(cars=[[-80.0, 10.0, 0, -1.6, 0, 0]]))  # TTC = 7.9 s
+    busy = scene_belief(PROBLEM, state(cars=[[-30.0, 10.0, 0, -1.6, 0, 0]]))  # TTC = 2.9 s
+    checked = [policy.action_info(belief)[1]["checked"] for belief in (busy, clear, busy)]
+    assert checked == [True, True, False]  # crossing after the clear check: no check, so no threshold, after it
 
 
 def test_the_compiled_leaves_are_their_rollouts_on_draw_noise_bit_for_bit():

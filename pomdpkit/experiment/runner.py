@@ -5,7 +5,8 @@ their episodes through :func:`run_episodes`, and all seed them the same way: epi
 ``derive_seed(base_seed, key, i)``, where the key is the cell's name (or the name of its ``seed_by`` parameters).
 A seed depends on nothing else (not on the executor, the number of workers, the order episodes finish in, the
 other cells, or whether the run was resumed), so a run interrupted and resumed gives the records of one that ran
-straight through.
+straight through. Tasks whose episodes can share work (a sweep whose values often give the same episode) can run
+as groups, one call each (:class:`Together`), with the records that running them one by one gives.
 """
 
 from __future__ import annotations
@@ -104,7 +105,8 @@ def task_check(cells: Iterable[Mapping[str, Any]], seed_by: Sequence[str] | None
 def run_episodes(results: ResultsFile | None, tasks: Iterable[EpisodeTask], function: Callable[[EpisodeTask], dict],
                  executor: Any = None, label: str = "", progress: bool | None = None,
                  on_record: Callable[[dict], None] | None = None,
-                 known: Callable[[EpisodeTask], Mapping[str, Any] | None] | None = None) -> int:
+                 known: Callable[[EpisodeTask], Mapping[str, Any] | None] | None = None,
+                 together: Together | None = None) -> int:
     """Run the tasks that ``results`` does not hold yet; append each record to it as it finishes.
 
     ``function(task) -> dict`` of metrics (JSON values) runs on ``executor`` (default: in this process; it must
@@ -113,7 +115,8 @@ def run_episodes(results: ResultsFile | None, tasks: Iterable[EpisodeTask], func
     back as JSON, so a record run now equals the same record resumed from the file. ``known(task)`` (optional)
     gives the metrics of an episode already run elsewhere (:mod:`.reuse`), or None: those are recorded first,
     without running. ``on_record(record)`` is called as each finishes (completion order); ``progress`` draws a
-    bar on stderr (None: only on a terminal). Returns the number of episodes run.
+    bar on stderr (None: only on a terminal). ``together`` (a :class:`Together`) runs groups of tasks in one call
+    each, to share the work of episodes that are the same. Returns the number of tasks run (not taken).
     """
     tasks = list(tasks)
     todo = [t for t in tasks if results is None or not results.is_done(t.cell, t.episode)]
@@ -144,9 +147,48 @@ def run_episodes(results: ResultsFile | None, tasks: Iterable[EpisodeTask], func
                 record(task, metrics, sync=False)  # one fsync for them all, below: tens of thousands at once
         if results is not None and len(to_run) < len(todo):
             results.sync()
-        for task, metrics in map_unordered(executor, function, to_run):
-            record(task, metrics)
+        for group, all_metrics in map_unordered(executor, _Group(function, together), _groups(to_run, together)):
+            if len(all_metrics) != len(group):
+                raise ValueError(f"{together.run!r} returned {len(all_metrics)} records for {len(group)} tasks")
+            for task, metrics in zip(group, all_metrics, strict=True):
+                record(task, metrics)
     return len(to_run)
+
+
+@attrs.frozen
+class Together:
+    """Tasks that one call runs together: those with the same ``key(task)`` (None: the task runs alone) go to
+    ``run(tasks) -> [metrics, ...]`` (one per task, in their order), which must give each task the metrics the
+    episode function would. For sweeps whose values often give the same episode: the TTC threshold sweep's 50
+    thresholds on one traffic seed take a few distinct episodes, which ``run`` simulates once each. ``key`` runs in
+    this process; ``run`` on the executor (picklable, for process pools)."""
+
+    key: Callable[[EpisodeTask], Any]
+    run: Callable[[Sequence[EpisodeTask]], list[dict]]
+
+
+def _groups(tasks: Sequence[EpisodeTask], together: Together | None) -> list[tuple[EpisodeTask, ...]]:
+    """The tasks as the calls that run them: one task each, but ``together``'s groups, each where its first is."""
+    if together is None:
+        return [(task,) for task in tasks]
+    groups: dict[Any, list[EpisodeTask]] = {}
+    for i, task in enumerate(tasks):
+        key = together.key(task)
+        groups.setdefault(("alone", i) if key is None else ("key", key), []).append(task)
+    return [tuple(group) for group in groups.values()]
+
+
+@attrs.frozen
+class _Group:
+    """The call that runs one group of tasks (picklable): the episode function on a task alone, else ``run``."""
+
+    function: Callable[[EpisodeTask], dict]
+    together: Together | None
+
+    def __call__(self, group: tuple[EpisodeTask, ...]) -> list[dict]:
+        if len(group) == 1:
+            return [self.function(group[0])]
+        return self.together.run(group)
 
 
 def run_into_file(path: str | os.PathLike, config: Mapping[str, Any], version: str, tasks: Iterable[EpisodeTask],

@@ -21,7 +21,10 @@ runner, ``pomdpkit.experiment.runner``), then :func:`write_report` writes ``DIR/
   with phantom cars where the view is hidden).
 
 Seeds: episode i of a cell uses ``derive_seed(seed, "turn=..,density=..", i)``: every policy and parameter value
-meets the same traffic in episode i (common random numbers), whatever the workers.
+meets the same traffic in episode i (common random numbers), whatever the workers. The TTC rule's cells that
+differ only in threshold therefore often play the same episode: such a group runs in one call
+(:func:`run_threshold_group`), which simulates each distinct episode once (the threshold sweep's 50000 records
+from a few thousand episodes) and writes the records that running each would.
 
 The policies and their settings are the rows of ``rows.py``; the results file's configuration binds every
 parameter of every policy of the experiment (:func:`effective_settings`).
@@ -41,9 +44,10 @@ import pomdpkit
 from pomdpkit.experiment.executors import process_resource
 from pomdpkit.experiment.results import plain_config
 from pomdpkit.experiment.reuse import EpisodeStore
-from pomdpkit.experiment.runner import EpisodeTask, plan_tasks, run_into_file, task_check
+from pomdpkit.experiment.runner import EpisodeTask, Together, plan_tasks, run_into_file, task_check
 from pomdpkit.settings import build
 
+from ..policies.baselines import same_episode_thresholds
 from ..reward import ACCELERATIONS, Reward
 from ..sumo.traffic import CALM
 from . import paper
@@ -252,6 +256,11 @@ def cell_problem(params: Mapping[str, Any], problem_overrides: Mapping[str, Any]
 
 def sumo_episode(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -> dict:
     """Run ``task`` in ``env`` (a SUMO world reset with the task's seed); return the episode's metrics."""
+    return _simulated(task, env, settings)[0]
+
+
+def _simulated(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -> tuple[dict, pomdpkit.History]:
+    """:func:`sumo_episode`'s metrics and the episode's history."""
     problem = cell_problem(task.params, settings["problem"])
     policy = make_policy(task.params, problem, settings, task.seed)
     history = pomdpkit.simulate(env, policy, updater=problem.default_updater(), max_steps=env.max_steps + 1,
@@ -261,17 +270,47 @@ def sumo_episode(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -> di
     if missing:
         raise RuntimeError(f"the environment's final info lacks the metrics {missing}")
     return {**{k: info[k] for k in EPISODE_METRICS}, "steps": history.steps,
-            "discounted_return": history.discounted_return}
+            "discounted_return": history.discounted_return}, history
 
 
 def run_task(settings: Mapping[str, Any], task: EpisodeTask) -> dict:
     """One episode in this worker process's SUMO world, which is reused while the turn, density and settings
     stay the same (libsumo allows one simulation per process)."""
     episode = fidelity_episode if settings["experiment"] == "fidelity" else sumo_episode
+    with _world(settings, task) as env:
+        return episode(task, env, settings)
+
+
+def _world(settings: Mapping[str, Any], task: EpisodeTask):
+    """This worker process's SUMO world for ``task`` (a context manager)."""
     key = (task.params["turn"], task.params["density"], task.params.get("occlusion"),
            repr(sorted(settings["env"].items())))
-    with process_resource("sumo", key, lambda: make_env(task.params, settings["env"])) as env:
-        return episode(task, env, settings)
+    return process_resource("sumo", key, lambda: make_env(task.params, settings["env"]))
+
+
+def threshold_group(task: EpisodeTask) -> tuple | None:
+    """What a TTC task shares with those of other thresholds that :func:`run_threshold_group` runs with it: its
+    seed (its traffic) and every other parameter; None for the other policies."""
+    if task.params.get("policy") != "ttc" or "threshold" not in task.params:
+        return None
+    return task.seed, tuple((k, v) for k, v in task.params.items() if k != "threshold")
+
+
+def run_threshold_group(settings: Mapping[str, Any], tasks: Sequence[EpisodeTask]) -> list[dict]:
+    """The metrics of TTC tasks that differ only in their threshold (:func:`threshold_group`), each distinct
+    episode simulated once: its record is every threshold's that decides as it did at each step
+    (``baselines.same_episode_thresholds``; in the same traffic, the same actions give the same episode). The 50
+    thresholds of Fig. 5 make a few distinct episodes per traffic seed."""
+    found: dict[int, dict] = {}
+    with _world(settings, tasks[0]) as env:
+        while len(found) < len(tasks):
+            first = next(i for i in range(len(tasks)) if i not in found)
+            metrics, history = _simulated(tasks[first], env, settings)
+            low, high = same_episode_thresholds(history.action_infos, tasks[first].params["threshold"])
+            for i, task in enumerate(tasks):
+                if i not in found and low <= task.params["threshold"] < high:
+                    found[i] = metrics
+    return [found[i] for i in range(len(tasks))]
 
 
 def fidelity_episode(task: EpisodeTask, env: Any, settings: Mapping[str, Any]) -> dict:
@@ -357,9 +396,12 @@ def run_experiment(experiment: Experiment, episodes: int, out: str | os.PathLike
     config = experiment_config(experiment, seed, overrides or {})
     tasks = plan_tasks(experiment.cells, episodes, seed, seed_by=experiment.seed_by)
     function = functools.partial(episode or run_task, config)
+    shared = episode is None and experiment.name != "fidelity"  # SUMO episodes of the TTC rule
+    together = Together(threshold_group, functools.partial(run_threshold_group, config)) if shared else None
     return run_into_file(results_path(out, experiment), config, pomdpkit.__version__, tasks, function, executor,
                          check_record=record_check(experiment), notify=notify, label=experiment.name,
-                         progress=progress, known=reuse.known(config) if reuse is not None else None)
+                         progress=progress, known=reuse.known(config) if reuse is not None else None,
+                         together=together)
 
 
 def record_check(experiment: Experiment) -> Callable[[Mapping[str, Any]], str | None]:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping, Sequence
 
 import attrs
 import numpy as np
@@ -77,7 +78,9 @@ def _hold(v: float) -> float:
 
 
 class TTCPolicy(Policy):
-    """The paper's TTC baseline on beliefs; ``action_info`` reports ``{"ttc": min TTC (s), "crossing": bool}``."""
+    """The paper's TTC baseline on beliefs; ``action_info`` reports ``{"ttc": min TTC (s), "crossing": bool,
+    "checked": bool}``, ``checked`` when this decision compared the TTC with the threshold (the ego had not started
+    to cross): the threshold enters only there (:func:`same_episode_thresholds`)."""
 
     def __init__(self, problem, threshold: float = 4.5, consecutive_checks: int = 2, idm: IDMParameters | None = None):
         if consecutive_checks < 1:
@@ -107,12 +110,24 @@ class TTCPolicy(Policy):
     def action_info(self, belief) -> tuple[float, dict]:
         ttc = self.min_ttc(belief)
         s, v = belief.ego.s, belief.ego.v
-        if not self.crossing:
+        checked = not self.crossing
+        if checked:
             self._passed = self._passed + 1 if ttc > self.threshold else 0
             moving = v > 0.0 or s > self.problem.stop_line_s + 1e-9
             self.crossing = moving or self._passed >= self.consecutive_checks
         action = nearest_action(self.idm.acceleration(v)) if self.crossing else _hold(v)
-        return action, {"ttc": ttc, "crossing": self.crossing}
+        return action, {"ttc": ttc, "crossing": self.crossing, "checked": checked}
+
+
+def same_episode_thresholds(action_infos: Sequence[Mapping], threshold: float) -> tuple[float, float]:
+    """[low, high): the thresholds with which :class:`TTCPolicy` (its other parameters the same) decides as it did
+    with ``threshold`` over an episode whose decisions reported ``action_infos``: every check ``ttc > threshold``
+    then comes out the same, so it takes the same action at each step. In a world that is the same given its seed
+    and the actions (SUMO), the episode is then the same, record for record. ``threshold`` itself is inside."""
+    checked = [info["ttc"] for info in action_infos if info["checked"]]
+    low = max((ttc for ttc in checked if ttc <= threshold), default=-math.inf)
+    high = min((ttc for ttc in checked if ttc > threshold), default=math.inf)
+    return low, high
 
 
 class RandomTJunctionPolicy(RandomPolicy):
