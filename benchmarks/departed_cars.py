@@ -23,11 +23,9 @@ from pomdpkit.experiment.runner import plan_tasks
 from pomdpkit.problems.intersection.experiments.definitions import (
     EXPERIMENTS,
     experiment_config,
-    make_env,
-    make_policy,
-    make_problem,
 )
-from pomdpkit.problems.intersection.experiments.rows import PLANNER_ROWS, ROWS
+from pomdpkit.problems.intersection.experiments.episodes import make_env, make_problem
+from pomdpkit.problems.intersection.experiments.rows import PLANNER_ROWS, ROWS, make_policy
 from pomdpkit.problems.intersection.planning.departed import departed_cars
 
 

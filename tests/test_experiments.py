@@ -20,14 +20,13 @@ from pomdpkit.problems.intersection.experiments.cli import (
 )
 from pomdpkit.problems.intersection.experiments.definitions import (
     EXPERIMENTS,
-    action_costs,
-    cell_problem,
     experiment_config,
     record_check,
     run_experiment,
     select_cells,
     write_report,
 )
+from pomdpkit.problems.intersection.experiments.episodes import action_costs, cell_problem
 from pomdpkit.problems.intersection.experiments.tables import (
     comparison_table,
     mean_estimate,

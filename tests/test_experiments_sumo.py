@@ -63,13 +63,13 @@ def test_the_threshold_sweep_simulates_each_distinct_episode_once_and_records_wh
         tmp_path, monkeypatch):
     """Thresholds that decide alike on one traffic seed share one simulated episode: the sweep's records equal
     those of every threshold run on its own (``episode=run_task``: no groups), record for record."""
-    from pomdpkit.problems.intersection.experiments import definitions
+    from pomdpkit.problems.intersection.experiments import episodes
 
     sweep = select_cells(EXPERIMENTS["threshold"], {"threshold": [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0]})
     alone = run_experiment(sweep, 8, tmp_path / "alone", SerialExecutor(), progress=False, episode=run_task)
     simulated = []
-    original = definitions._simulated
-    monkeypatch.setattr(definitions, "_simulated", lambda task, *a: simulated.append(task) or original(task, *a))
+    original = episodes._simulated
+    monkeypatch.setattr(episodes, "_simulated", lambda task, *a: simulated.append(task) or original(task, *a))
     shared = run_experiment(sweep, 8, tmp_path / "shared", SerialExecutor(), progress=False)
     reserved = ("config", "fingerprint", "version")
     assert [{k: v for k, v in r.items() if k not in reserved} for r in sorted_records(shared)] == \

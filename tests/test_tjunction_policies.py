@@ -27,6 +27,7 @@ from pomdpkit.problems.intersection.planning.state import (
     TRANSITION_NOISE,
 )
 from pomdpkit.problems.intersection.policies import kernels as PK
+from pomdpkit.problems.intersection.policies import leaf_kernels as PL
 from pomdpkit.problems.intersection.policies.baselines import (
     nearest_action,
     same_episode_thresholds,
@@ -199,13 +200,13 @@ def test_the_compiled_leaves_are_their_rollouts_on_draw_noise_bit_for_bit():
         drawn = seeded_stream(trial)
         noise = K.draw_noise(state, depth, drawn, model)
         leaf_stream = seeded_stream(trial)
-        value = PK.ttc_leaf(state, depth, leaf_stream, ttc.data)
+        value = PL.ttc_leaf(state, depth, leaf_stream, ttc.data)
         assert value == PK.ttc_rollout(state, depth, noise, model, ttc.data[1])
         if _ttc_steps(state, noise, model, ttc.data[1]) == depth:  # no terminal before depth: every step drew
             np.testing.assert_array_equal(leaf_stream, drawn)  # the leaf leaves the search's stream as it drew
             full_length += 1
         steps = min(depth, int(yielding.data[2][0]))
-        value = PK.yielding_leaf(state, depth, seeded_stream(trial), yielding.data)
+        value = PL.yielding_leaf(state, depth, seeded_stream(trial), yielding.data)
         assert value == PK.yielding_rollout(state, steps, noise[:steps], model, yielding.data[1])
         returns.add(value)
     assert len(returns) > 10  # the scenes and depths differ: not a constant
@@ -225,10 +226,10 @@ def test_a_leaf_whose_scratch_is_too_short_steps_in_buffers_of_its_own():
     for trial in range(10):
         state = PROBLEM.initial_state().sample(rng).vector
         ttc.data[2][:] = np.nan  # left over from nothing: a leaf reads only what it wrote
-        value = PK.ttc_leaf(state, 12, seeded_stream(trial), ttc.data)
-        assert value == PK.ttc_leaf(state, 12, seeded_stream(trial), (*ttc.data[:2], short))
-        value = PK.yielding_leaf(state, 12, seeded_stream(trial), yielding.data)
-        assert value == PK.yielding_leaf(state, 12, seeded_stream(trial), (*yielding.data[:3], short))
+        value = PL.ttc_leaf(state, 12, seeded_stream(trial), ttc.data)
+        assert value == PL.ttc_leaf(state, 12, seeded_stream(trial), (*ttc.data[:2], short))
+        value = PL.yielding_leaf(state, 12, seeded_stream(trial), yielding.data)
+        assert value == PL.yielding_leaf(state, 12, seeded_stream(trial), (*yielding.data[:3], short))
 
 
 def _ttc_steps(state, noise, model, policy) -> int:

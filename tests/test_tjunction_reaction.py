@@ -231,16 +231,16 @@ def test_kernels_compiled_without_the_reaction_give_the_same_numbers_when_it_is_
     from pomdpkit.compiled_random import seeded_stream
     from pomdpkit.problems.intersection import TTCRolloutEstimator, YieldingRolloutEstimator
     from pomdpkit.problems.intersection.planning import search_kernels as S
-    from pomdpkit.problems.intersection.policies import kernels as PK
+    from pomdpkit.problems.intersection.policies import leaf_kernels as PL
 
     off, on = MODELS[turn, False, False], MODELS[turn, True, True]
     assert not K.reacts(off._model_vector) and K.reacts(on._model_vector)
     assert K.reacts(MODELS[turn, False, True]._model_vector)  # the cost alone needs the reaction's code too
     assert off.compiled_model().step is S.search_step_ignoring and on.compiled_model().step is S.search_step
     ttc, yielding = TTCRolloutEstimator(off).compiled_leaf, YieldingRolloutEstimator(off).compiled_leaf
-    assert ttc.estimate is PK.ttc_leaf_ignoring and yielding.estimate is PK.yielding_leaf_ignoring
-    assert TTCRolloutEstimator(on).compiled_leaf.estimate is PK.ttc_leaf
-    assert YieldingRolloutEstimator(on).compiled_leaf.estimate is PK.yielding_leaf
+    assert ttc.estimate is PL.ttc_leaf_ignoring and yielding.estimate is PL.yielding_leaf_ignoring
+    assert TTCRolloutEstimator(on).compiled_leaf.estimate is PL.ttc_leaf
+    assert YieldingRolloutEstimator(on).compiled_leaf.estimate is PL.yielding_leaf
     rng = np.random.default_rng(23)
     for trial in range(200):
         state = lane_state(rng, 4, off).vector
@@ -249,8 +249,8 @@ def test_kernels_compiled_without_the_reaction_give_the_same_numbers_when_it_is_
         assert (S.search_step(state, action, seeded_stream(trial), (off._model_vector,), general)
                 == S.search_step_ignoring(state, action, seeded_stream(trial), (off._model_vector,), ignoring))
         np.testing.assert_array_equal(general, ignoring)
-        for kernel, leaf in ((PK.ttc_leaf, ttc), (PK.yielding_leaf, yielding)):
+        for kernel, leaf in ((PL.ttc_leaf, ttc), (PL.yielding_leaf, yielding)):
             assert (kernel(state, depth, seeded_stream(trial), leaf.data)
                     == leaf.estimate(state, depth, seeded_stream(trial), leaf.data))
     with pytest.raises(ValueError, match="'ttc' or 'yielding'"):
-        PK.leaf_kernel("random", off._model_vector)
+        PL.leaf_kernel("random", off._model_vector)

@@ -150,8 +150,8 @@ def run_episodes(results: ResultsFile | None, tasks: Iterable[EpisodeTask], func
         for group, all_metrics in map_unordered(executor, _Group(function, together), _groups(to_run, together)):
             if len(all_metrics) != len(group):
                 raise ValueError(f"{together.run!r} returned {len(all_metrics)} records for {len(group)} tasks")
-            for task, metrics in zip(group, all_metrics, strict=True):
-                record(task, metrics)
+            for k, (task, metrics) in enumerate(zip(group, all_metrics, strict=True)):
+                record(task, metrics, sync=k == len(group) - 1)  # one fsync a group: they came at once
     return len(to_run)
 
 

@@ -26,20 +26,17 @@ from pomdpkit.experiment.reuse import EpisodeStore, results_files
 from ..geometry import OCCLUSION_LAYOUTS
 from .definitions import (
     CELL_SETTINGS,
-    EPISODE_METRICS,
     EXPERIMENTS,
     SettingsError,
-    make_env,
-    make_policy,
-    make_problem,
     record_check,
     results_path,
     run_experiment,
     select_cells,
 )
 from .definitions import write_report as write_experiment_report
+from .episodes import EPISODE_METRICS, make_env, make_problem
 from .identity import episode_identity
-from .rows import PLANNER_ROWS, POLICIES, ROWS, SETTINGS_GROUPS
+from .rows import PLANNER_ROWS, POLICIES, ROWS, SETTINGS_GROUPS, make_policy
 
 SETTINGS_HELP = ("override a setting, GROUP.KEY=VALUE with GROUP planner (every planner row: pomcp, "
                  "pomcp-improved, pomcpow, pomcp-occluded, courteous), a policy's name (that row only, over "

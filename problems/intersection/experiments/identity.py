@@ -14,7 +14,7 @@ from typing import Any
 
 from pomdpkit.experiment.results import fingerprint, plain_config
 
-from .definitions import make_env, make_problem
+from .episodes import make_env, make_problem
 from .rows import SETTINGS_GROUPS, configured_row
 
 

@@ -1,5 +1,6 @@
-"""Compiled (numba) kernel of a car's motion step: F x + S w in the model vector's two per-axis blocks
-(``model_vector.py``, ``DYNAMICS``), the step that ``kernels.py`` and the rollouts take for every car at every step.
+"""Compiled (numba) kernels of a car's step: its noise drawn (the columns of S its mode uses) and its motion F x + S w
+in the model vector's two per-axis blocks (``model_vector.py``, ``DYNAMICS``), the step that ``kernels.py`` and the
+rollouts take for every car at every step.
 numba's disk cache keys each kernel on its own file: after editing this one, delete the ``__pycache__/*.nbi`` and
 ``*.nbc`` of ``planning/`` and ``policies/`` (they inline it)."""
 
@@ -7,7 +8,9 @@ from __future__ import annotations
 
 from numba import njit
 
-from .model_vector import CV_SHAPED, DYNAMICS
+from pomdpkit.compiled_random import standard_normal_of
+
+from .model_vector import CV_SHAPED, DYNAMICS, NOISE_COLUMNS
 
 
 @njit(cache=True, inline="always")
@@ -40,3 +43,40 @@ def next_car(state, base, mode, model, w0, w1, w2, w3, w4, w5):
     return (_row(model, f, x0, x1, x2, w0, w1, w2), _row(model, f + 6, x0, x1, x2, w0, w1, w2),
             _row(model, f + 12, x0, x1, x2, w0, w1, w2), _row(model, f + 21, y0, y1, y2, w3, w4, w5),
             _row(model, f + 27, y0, y1, y2, w3, w4, w5), _row(model, f + 33, y0, y1, y2, w3, w4, w5))
+
+
+# The six columns in a loop, not written out: each written-out draw inlined the ziggurat (its rejection steps
+# included) once more into every kernel stepping the model, and numba's compile time grows with that code.
+@njit(cache=True, inline="always")
+def draw_car_noise(s0, s1, s2, s3, used, out, base):
+    """A car step's six noise values into ``out[base:base + 6]`` (where its next state goes next): a standard
+    normal from the stream's words (``compiled_random.standard_normal_of``) where bit k of ``used`` is set (the
+    mode's S uses column k), else 0; returns the words advanced."""
+    # A CV car (most cars, most steps) without a test per column: perf showed the mask kept on the stack, tested
+    # and branched on at each of the six
+    if used == CV_COLUMNS:
+        out[base], out[base + 3] = 0.0, 0.0
+        for j in range(4):
+            z, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
+            out[base + 1 + j + (j >> 1)] = z  # columns 1, 2, 4, 5, in that order as below
+        return s0, s1, s2, s3
+    for k in range(6):
+        z = 0.0
+        if (used >> k) & 1:
+            z, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
+        out[base + k] = z
+    return s0, s1, s2, s3
+
+
+CV_COLUMNS = 0b110110
+"""The columns of a CV-shaped mode's S that are not zero (each axis's position and speed noise), as bits."""
+
+
+@njit(cache=True, inline="always")
+def used_columns(model, mode):
+    """The columns of mode ``mode``'s S that are not zero, as bits (bit k: column k)."""
+    used = 0
+    for k in range(6):
+        if model[NOISE_COLUMNS + 6 * mode + k] != 0.0:
+            used |= 1 << k
+    return used

@@ -27,14 +27,13 @@ from numba import njit
 from pomdpkit.compiled_random import (
     load_words,
     standard_normal,
-    standard_normal_of,
     store_words,
     uniform,
     uniform_of,
 )
 
 from ..visibility import SIGHT_BUILDINGS, car_seen
-from .car_kernels import next_car
+from .car_kernels import draw_car_noise, next_car, used_columns
 from .footprint_kernels import hits_ego
 from .model_vector import (  # noqa: F401 (the layout and pack_model, re-exported)
     ACCELERATION_VALUES,
@@ -258,43 +257,6 @@ def transition_into(state, action_index, noise, model, nxt):
     return _settle(state, nxt, s, v, a, collided, reward, model)
 
 
-# The six columns in a loop, not written out: each written-out draw inlined the ziggurat (its rejection steps
-# included) once more into every kernel stepping the model, and numba's compile time grows with that code.
-@njit(cache=True, inline="always")
-def _draw_car_noise(s0, s1, s2, s3, used, out, base):
-    """A car step's six noise values into ``out[base:base + 6]`` (where its next state goes next): a standard
-    normal from the stream's words where bit k of ``used`` is set (the mode's S uses column k), else 0; returns
-    the words advanced."""
-    # A CV car (most cars, most steps) without a test per column: perf showed the mask kept on the stack, tested
-    # and branched on at each of the six
-    if used == _CV_COLUMNS:
-        out[base], out[base + 3] = 0.0, 0.0
-        for j in range(4):
-            z, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
-            out[base + 1 + j + (j >> 1)] = z  # columns 1, 2, 4, 5, in that order as below
-        return s0, s1, s2, s3
-    for k in range(6):
-        z = 0.0
-        if (used >> k) & 1:
-            z, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
-        out[base + k] = z
-    return s0, s1, s2, s3
-
-
-_CV_COLUMNS = 0b110110
-"""The columns of a CV-shaped mode's S that are not zero (each axis's position and speed noise), as bits."""
-
-
-@njit(cache=True, inline="always")
-def _used_columns(model, mode):
-    """The columns of mode ``mode``'s S that are not zero, as bits (bit k: column k)."""
-    used = 0
-    for k in range(6):
-        if model[NOISE_COLUMNS + 6 * mode + k] != 0.0:
-            used |= 1 << k
-    return used
-
-
 @njit(cache=True, inline="always")
 def transition_drawn(state, action_index, stream, model, nxt):
     """:func:`transition_into` drawing its noise from ``stream`` (every car's, before any car moves), exactly the
@@ -333,13 +295,13 @@ def transition_words_at(state, action_index, s0, s1, s2, s3, model, nxt, reactiv
     # Every car's draws first, then every car's motion: the same numbers in the same order, but the drawing loop
     # holds little besides the stream's words, which then stay in registers (drawn beside the motion's values,
     # they were spilled to memory at every draw: ~5 % of a 6-car decision).
-    used_cv, used_ca = _used_columns(model, 0), _used_columns(model, 1)
+    used_cv, used_ca = used_columns(model, 0), used_columns(model, 1)
     for i in range(n):
         base = HEADER + CAR_FIELDS * i
         u, s0, s1, s2, s3 = uniform_of(s0, s1, s2, s3)
         mode = 0 if u < model[CV_PROBABILITY + int(state[base + MODE])] else 1
         nxt[base + MODE] = mode
-        s0, s1, s2, s3 = _draw_car_noise(s0, s1, s2, s3, used_cv if mode == 0 else used_ca, nxt, base)
+        s0, s1, s2, s3 = draw_car_noise(s0, s1, s2, s3, used_cv if mode == 0 else used_ca, nxt, base)
     collided, reward = False, model[ACTION_COSTS + action_index]
     for i in range(n):
         base = HEADER + CAR_FIELDS * i

@@ -77,12 +77,12 @@ class TTCRolloutEstimator:
         leaf = None
         if self.problem is not None:  # needs numba; TTCRolloutPolicy is the pure-Python equivalent
             from ..planning import kernels as model_kernels
-            from . import kernels
+            from . import kernels, leaf_kernels
 
             policy = kernels.pack_policy(self.threshold, self.problem.stop_line_s, self.idm.max_acceleration,
                                          self.idm.desired_speed, self.idm.delta)
             model = model_kernels.pack_model(self.problem)
-            leaf = CompiledLeaf(kernels.leaf_kernel("ttc", model), (model, policy, kernels.leaf_scratch()))
+            leaf = CompiledLeaf(leaf_kernels.leaf_kernel("ttc", model), (model, policy, leaf_kernels.leaf_scratch()))
         object.__setattr__(self, "compiled_leaf", leaf)
 
     def bind(self, problem) -> TTCRolloutEstimator:
@@ -195,12 +195,12 @@ class YieldingRolloutEstimator:
         leaf = None
         if self.problem is not None:
             from ..planning import kernels as model_kernels  # needs numba
-            from . import kernels
+            from . import leaf_kernels
 
             model = model_kernels.pack_model(self.problem)
-            leaf = CompiledLeaf(kernels.leaf_kernel("yielding", model), (model, self.parameters.pack(self.problem),
-                                                                         np.array([float(self.rollout_steps)]),
-                                                                         kernels.leaf_scratch()))
+            data = (model, self.parameters.pack(self.problem), np.array([float(self.rollout_steps)]),
+                    leaf_kernels.leaf_scratch())
+            leaf = CompiledLeaf(leaf_kernels.leaf_kernel("yielding", model), data)
         object.__setattr__(self, "compiled_leaf", leaf)
 
     def bind(self, problem) -> YieldingRolloutEstimator:
