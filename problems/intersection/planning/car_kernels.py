@@ -52,24 +52,12 @@ def draw_car_noise(s0, s1, s2, s3, used, out, base):
     """A car step's six noise values into ``out[base:base + 6]`` (where its next state goes next): a standard
     normal from the stream's words (``compiled_random.standard_normal_of``) where bit k of ``used`` is set (the
     mode's S uses column k), else 0; returns the words advanced."""
-    # A CV car (most cars, most steps) without a test per column: perf showed the mask kept on the stack, tested
-    # and branched on at each of the six
-    if used == CV_COLUMNS:
-        out[base], out[base + 3] = 0.0, 0.0
-        for j in range(4):
-            z, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
-            out[base + 1 + j + (j >> 1)] = z  # columns 1, 2, 4, 5, in that order as below
-        return s0, s1, s2, s3
     for k in range(6):
         z = 0.0
         if (used >> k) & 1:
             z, s0, s1, s2, s3 = standard_normal_of(s0, s1, s2, s3)
         out[base + k] = z
     return s0, s1, s2, s3
-
-
-CV_COLUMNS = 0b110110
-"""The columns of a CV-shaped mode's S that are not zero (each axis's position and speed noise), as bits."""
 
 
 @njit(cache=True, inline="always")
